@@ -1,0 +1,80 @@
+"""Typed configuration: frozen dataclasses whose fields carry their help text, unit and range.
+
+The CLI flags are derived from these fields, and every value (from the CLI or from Python)
+is checked against the field's range when the dataclass is built.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from typing import Any, TypeVar
+
+from harl_aim.errors import UsageError
+
+T = TypeVar("T")
+
+_OPS = {"gt": (">", lambda v, b: v > b), "ge": (">=", lambda v, b: v >= b),
+        "lt": ("<", lambda v, b: v < b), "le": ("<=", lambda v, b: v <= b)}
+
+
+def param(default: Any, help: str, unit: str = "", **bounds: float) -> Any:
+    """A config field: default, one-line help, unit, and bounds given as gt/ge/lt/le."""
+    unknown = set(bounds) - set(_OPS)
+    if unknown:
+        raise TypeError(f"unknown bound(s) {sorted(unknown)}")
+    return dataclasses.field(default=default, metadata={"help": help, "unit": unit, **bounds})
+
+
+def flag_name(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def check_fields(cfg: object) -> None:
+    """Raise UsageError naming the flag, the allowed range and the value, for the first bad field."""
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise UsageError(f"{flag_name(f.name)} must be a finite number (got {value})")
+        for key, (sym, ok) in _OPS.items():
+            if key in f.metadata and value is not None and not ok(value, f.metadata[key]):
+                unit = f" {f.metadata['unit']}" if f.metadata.get("unit") else ""
+                raise UsageError(
+                    f"{flag_name(f.name)} must be {sym} {f.metadata[key]}{unit} (got {value})"
+                )
+
+
+def override(cfg: T, **changes: Any) -> T:
+    """`dataclasses.replace` that names an unknown key instead of merging it silently."""
+    known = {f.name for f in dataclasses.fields(cfg)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise UsageError(f"unknown setting(s) {unknown} for {type(cfg).__name__}; "
+                         f"known: {sorted(known)}")
+    return dataclasses.replace(cfg, **changes)
+
+
+def add_arguments(parser: argparse.ArgumentParser, cls: type, only: list[str]) -> None:
+    """Add one flag per named field of `cls`, typed from its default, help with unit and default."""
+    by_name = {f.name: f for f in dataclasses.fields(cls)}
+    for name in only:
+        f = by_name[name]
+        unit = f" [{f.metadata['unit']}]" if f.metadata.get("unit") else ""
+        kind = type(f.default)
+        parser.add_argument(flag_name(name), dest=name, type=kind, default=None,
+                            metavar=kind.__name__.upper(),
+                            help=f"{f.metadata['help']}{unit} (default {f.default})")
+
+
+def from_args(cls: type[T], ns: argparse.Namespace, base: T | None = None) -> T:
+    """Build `cls` from the flags that were given; the rest keep `base`'s or the defaults."""
+    given = {f.name: getattr(ns, f.name) for f in dataclasses.fields(cls)
+             if getattr(ns, f.name, None) is not None}
+    return override(base if base is not None else cls(), **given)
+
+
+def describe(cls: type) -> list[tuple[str, Any, str, str]]:
+    """(name, default, unit, help) per field: the source of the docs' settings tables."""
+    return [(f.name, f.default, f.metadata.get("unit", ""), f.metadata.get("help", ""))
+            for f in dataclasses.fields(cls)]

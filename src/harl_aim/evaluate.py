@@ -1,0 +1,78 @@
+"""One evaluation run: scenario files, SUMO, a controller, metrics, and the saved results."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from harl_aim.config import check_fields, param
+from harl_aim.control import Controller, make_controller
+from harl_aim.io import atomic_write_json, atomic_write_text
+from harl_aim.metrics import Recorder, Summary, summarize
+from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
+from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
+from harl_aim.sim.simulation import Simulation
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """How long and how one run is simulated and measured."""
+
+    method: str = param("fixed-time", "controller name (see `harl-aim evaluate --help`)")
+    duration: float = param(3600.0, "measured simulated time, after the warm-up", "s",
+                            gt=0, le=86400)
+    warmup: float = param(300.0, "simulated time before measuring starts", "s", ge=0, le=86400)
+    step_length: float = param(0.1, "SUMO step length", "s", gt=0, le=1)
+    seed: int = param(1, "seed of the demand and of SUMO", "", ge=0, lt=2**31)
+    window_start: float = param(30.0, "start of the t_cross window before the stop line", "m",
+                                gt=0)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+    @property
+    def end_time(self) -> float:
+        return self.warmup + self.duration
+
+
+def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
+                 gui: bool = False, extra_options: dict[str, str] | None = None) -> Recorder:
+    """Simulate `scenario` to its end under `controller`; returns the per-vehicle records."""
+    rec = Recorder(len(scenario.demand), scenario.net.path_lengths, run.step_length,
+                   run.window_start)
+    with Simulation(scenario, signalized=controller.signalized, gui=gui,
+                    extra_options=extra_options) as sim:
+        controller.reset(scenario, sim.signal_links)
+        n_steps = round(run.end_time / run.step_length)
+        for _ in range(n_steps):
+            snap = sim.step()
+            rec.update(snap)
+            cmd = controller.act(snap)
+            if len(cmd.release):
+                sim.release(cmd.release)
+            if len(cmd.vehicles):
+                sim.apply_speeds(cmd.vehicles, cmd.speeds)
+            if cmd.signal is not None:
+                sim.set_signal(cmd.signal)
+    return rec
+
+
+def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
+             net_file: Path | None = None) -> Summary:
+    """Evaluate one method once and write vehicles.csv, metrics.json and config.json to `out`."""
+    controller = make_controller(run.method)
+    out = Path(out)
+    scenario = build_scenario(scenario_cfg, out / "scenario", end_time=run.end_time,
+                              seed=run.seed, step_length=run.step_length, net_file=net_file)
+    rec = run_scenario(scenario, controller, run, gui=gui)
+    summary = summarize(rec, run.warmup, run.end_time)
+    demand = scenario.demand
+    atomic_write_text(out / "vehicles.csv", vehicles_csv(rec, demand.movement, demand.is_hv,
+                                                         demand.depart, run.warmup))
+    atomic_write_json(out / "config.json", {
+        "run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
+        "vehicles": dataclasses.asdict(scenario.vehicles),
+        "net": str(net_file) if net_file else "generated"})
+    atomic_write_json(out / "metrics.json", {"method": run.method, **summary_dict(summary)})
+    return summary

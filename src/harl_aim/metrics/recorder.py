@@ -1,0 +1,67 @@
+"""Per-vehicle records, updated from each snapshot with array operations only.
+
+The measurement window of the paper's t_cross and F starts when the vehicle's front crosses
+the line `window_start` metres before the stop line and ends when its front leaves the
+junction (reaches the exit lane). Crossing times are interpolated inside the step: SUMO's
+Euler update moves a vehicle linearly in time within a step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from harl_aim.sim.snapshot import Collision, Snapshot
+
+
+class Recorder:
+    def __init__(self, n_vehicles: int, path_length: np.ndarray, step_length: float,
+                 window_start: float = 30.0) -> None:
+        self.step_length = step_length
+        self.window_start = window_start
+        self.path_length = path_length
+        nan = np.full(n_vehicles, np.nan)
+        self.depart = nan.copy()
+        """Actual insertion time [s]."""
+        self.t_enter = nan.copy()
+        """Front crosses the window's start line [s]."""
+        self.t_exit = nan.copy()
+        """Front leaves the junction [s]."""
+        self.arrive = nan.copy()
+        """Trip completed, collided vehicles excluded [s]."""
+        self.fuel_window_mg = np.zeros(n_vehicles)
+        self.fuel_trip_mg = np.zeros(n_vehicles)
+        self.time_loss = nan.copy()
+        """SUMO's time loss of the whole trip, last value seen [s]."""
+        self.collided = np.zeros(n_vehicles, dtype=bool)
+        self.collision_time = nan.copy()
+        self._prev_dist = np.full(n_vehicles, np.nan)
+        self.collisions: list[Collision] = []
+        self.pending = 0
+        """Vehicles waiting for insertion after the last step (the insertion backlog)."""
+
+    def update(self, snap: Snapshot) -> None:
+        t, dt = snap.time, self.step_length
+        self.depart[snap.departed] = t
+        k, d = snap.index, snap.dist_to_stop
+        prev = self._prev_dist[k]
+        prev = np.where(np.isnan(prev), d, prev)  # inserted this step: no crossing yet
+        exit_line = -self.path_length[snap.movement]
+        for line, times in ((np.full(len(k), self.window_start), self.t_enter),
+                            (exit_line, self.t_exit)):
+            crossed = (prev > line) & (d <= line)
+            if crossed.any():
+                frac = (prev[crossed] - line[crossed]) / (prev[crossed] - d[crossed])
+                times[k[crossed]] = t - dt + frac * dt
+        fuel_step = snap.fuel_rate * dt
+        self.fuel_trip_mg[k] += fuel_step
+        # a step counts for the window when the vehicle ends it inside the window
+        inside = (d <= self.window_start) & (d > exit_line) & ~np.isnan(self.t_enter[k])
+        self.fuel_window_mg[k[inside]] += fuel_step[inside]
+        self.time_loss[k] = snap.time_loss
+        self._prev_dist[k] = d
+        self.arrive[snap.arrived] = t
+        self.pending = snap.pending
+        for c in snap.collisions:
+            self.collisions.append(c)
+            self.collided[[c.collider, c.victim]] = True
+            self.collision_time[[c.collider, c.victim]] = t

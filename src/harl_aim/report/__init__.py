@@ -1,0 +1,1 @@
+"""Tables and plots, drawn only from saved records."""

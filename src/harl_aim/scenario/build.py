@@ -1,0 +1,71 @@
+"""Puts a run's scenario together: net (generated or the user's), its signalized twin, demand,
+conflict points, and the route and sumocfg files, all in one folder."""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from harl_aim.scenario.config import ScenarioConfig, VehicleSpec
+from harl_aim.scenario.conflicts import ConflictPoints, compute_conflict_points
+from harl_aim.scenario.demand import Demand, poisson_demand
+from harl_aim.scenario.files import sumo_options, write_routes, write_sumocfg
+from harl_aim.scenario.netfile import NetFile, read_net
+from harl_aim.scenario.network import build_network, signalized_twin
+
+
+@dataclass(frozen=True)
+class Scenario:
+    config: ScenarioConfig
+    vehicles: VehicleSpec
+    net: NetFile
+    net_signalized: NetFile
+    """The same junction with a traffic light; its internal lanes have other ids, the
+    movements (and their indices) are the same."""
+    conflicts: ConflictPoints
+    demand: Demand
+    folder: Path
+    sumocfg: Path
+    """Config over the unsignalized net."""
+    sumocfg_signalized: Path
+    """The same run over the net with a traffic light, for signal controllers."""
+    step_length: float
+    end_time: float
+
+
+def build_scenario(cfg: ScenarioConfig, folder: Path, *, end_time: float, seed: int,
+                   step_length: float = 0.1, net_file: Path | None = None,
+                   vehicles: VehicleSpec | None = None, demand: Demand | None = None) -> Scenario:
+    """Write every SUMO input of one run into `folder`.
+
+    `net_file` replaces the generated intersection by a user's single-intersection net;
+    `demand` replaces the Poisson arrivals (tests use it to place single vehicles).
+    """
+    vehicles = vehicles or VehicleSpec()
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    if net_file is None:
+        net_path = build_network(cfg, folder)
+    else:
+        net = read_net(net_file)  # fail early, with the reason, on a bad file
+        net_path = folder / "intersection.net.xml"
+        if Path(net_file).resolve() != net_path.resolve():
+            shutil.copyfile(net_file, net_path)
+    net = read_net(net_path)
+    tls_path = signalized_twin(net_path, folder)
+    net_tls = read_net(tls_path)
+    if [(m.from_lane, m.to_lane) for m in net_tls.movements] != \
+            [(m.from_lane, m.to_lane) for m in net.movements]:
+        raise ValueError(f"netconvert changed the movements of {net_path} when adding a signal")
+    if demand is None:
+        demand = poisson_demand(net, cfg.flow, cfg.hv_share, cfg.turn_share, end_time, seed)
+    routes = folder / "routes.rou.xml"
+    write_routes(routes, net, demand, vehicles)
+    options = sumo_options(step_length, end_time, seed)
+    sumocfg = folder / "scenario.sumocfg"
+    sumocfg_tls = folder / "scenario.tls.sumocfg"
+    write_sumocfg(sumocfg, net_path, routes, options)
+    write_sumocfg(sumocfg_tls, tls_path, routes, options)
+    return Scenario(cfg, vehicles, net, net_tls, compute_conflict_points(net), demand, folder, sumocfg,
+                    sumocfg_tls, step_length, end_time)

@@ -1,0 +1,162 @@
+"""Reads a SUMO net file into the movements of its one intersection.
+
+Plain XML parsing, so scenario code needs no SUMO import. A movement is the paper's connection
+C = (entrance lane, exit lane); its path is the chain of internal lanes across the junction.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harl_aim.errors import UsageError
+
+
+@dataclass(frozen=True)
+class Lane:
+    id: str
+    edge: str
+    length: float
+    """Length in SUMO's lane-position units [m]."""
+    shape: np.ndarray
+    """Polyline, shape (n, 2) [m]."""
+
+
+@dataclass(frozen=True)
+class Movement:
+    """One way through the junction, from an incoming lane to an outgoing lane."""
+
+    index: int
+    from_edge: str
+    from_lane: str
+    to_edge: str
+    to_lane: str
+    direction: str
+    """SUMO's dir attribute: s straight, l left, r right, t turnaround (L/R partial)."""
+    internal_lanes: tuple[str, ...]
+    path_length: float
+    """Distance from the stop line to the exit of the junction along the path [m]."""
+
+    @property
+    def is_left(self) -> bool:
+        return self.direction in ("l", "L", "t")
+
+
+@dataclass(frozen=True)
+class NetFile:
+    path: Path
+    junction_id: str
+    center: np.ndarray
+    lanes: dict[str, Lane]
+    incoming_edges: tuple[str, ...]
+    """Ordered counter-clockwise by the direction they come from, starting from the south."""
+    outgoing_edges: tuple[str, ...]
+    movements: tuple[Movement, ...]
+
+    @property
+    def path_lengths(self) -> np.ndarray:
+        """(M,) path length of each movement through the junction [m]."""
+        return np.array([m.path_length for m in self.movements])
+
+    def movement_path(self, m: Movement) -> tuple[np.ndarray, np.ndarray]:
+        """Polyline of a movement's path and, per vertex, its distance from the stop line [m].
+
+        Distances are in SUMO's lane-position units, so they match a vehicle's lane position
+        even where netconvert's lane length differs from the drawn shape's length.
+        """
+        points: list[np.ndarray] = []
+        dists: list[np.ndarray] = []
+        offset = 0.0
+        for lane_id in m.internal_lanes:
+            lane = self.lanes[lane_id]
+            seg = np.linalg.norm(np.diff(lane.shape, axis=0), axis=1)
+            arc = np.concatenate([[0.0], np.cumsum(seg)])
+            scale = lane.length / arc[-1] if arc[-1] > 0 else 1.0
+            start = 1 if points else 0  # consecutive internal lanes share their end/start point
+            points.append(lane.shape[start:])
+            dists.append(offset + arc[start:] * scale)
+            offset += lane.length
+        return np.concatenate(points), np.concatenate(dists)
+
+
+def _shape(text: str) -> np.ndarray:
+    return np.array([[float(c) for c in p.split(",")[:2]] for p in text.split()], dtype=float)
+
+
+def read_net(path: str | Path) -> NetFile:
+    """Parse a SUMO .net.xml with one intersection; a bad file raises UsageError saying why."""
+    path = Path(path)
+    if not path.is_file():
+        raise UsageError(f"net file not found: {path}")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise UsageError(f"net file {path} is not valid XML ({exc})") from None
+    if root.tag != "net":
+        raise UsageError(f"net file {path} is not a SUMO net (root element <{root.tag}>)")
+
+    lanes: dict[str, Lane] = {}
+    internal_edges: set[str] = set()
+    for edge in root.iter("edge"):
+        if edge.get("function") == "internal":
+            internal_edges.add(edge.get("id"))
+        for lane in edge.iter("lane"):
+            lanes[lane.get("id")] = Lane(lane.get("id"), edge.get("id"),
+                                         float(lane.get("length")), _shape(lane.get("shape")))
+
+    junctions = [j for j in root.iter("junction")
+                 if j.get("type") not in ("internal", "dead_end") and j.get("intLanes")]
+    if len(junctions) != 1:
+        raise UsageError(f"net file {path} must have exactly one intersection with internal "
+                         f"lanes; found {len(junctions)}")
+    junction = junctions[0]
+    if junction.get("type") == "unregulated":
+        raise UsageError(f"junction {junction.get('id')} in {path} is 'unregulated': SUMO never "
+                         "registers collisions there; rebuild it as priority or traffic_light")
+    center = np.array([float(junction.get("x")), float(junction.get("y"))])
+
+    conns = list(root.iter("connection"))
+    # internal lane -> the internal lane that continues it (left turns with a waiting point)
+    continues: dict[str, str] = {}
+    for c in conns:
+        if c.get("from") in internal_edges and c.get("via"):
+            continues[f"{c.get('from')}_{c.get('fromLane')}"] = c.get("via")
+
+    movements: list[Movement] = []
+    for c in conns:
+        if c.get("from") in internal_edges or not c.get("via"):
+            continue
+        chain = [c.get("via")]
+        while chain[-1] in continues:
+            chain.append(continues[chain[-1]])
+        movements.append(Movement(
+            index=-1, from_edge=c.get("from"), from_lane=f"{c.get('from')}_{c.get('fromLane')}",
+            to_edge=c.get("to"), to_lane=f"{c.get('to')}_{c.get('toLane')}",
+            direction=c.get("dir"), internal_lanes=tuple(chain),
+            path_length=sum(lanes[lane].length for lane in chain)))
+    if not movements:
+        raise UsageError(f"net file {path} has no connections through junction "
+                         f"{junction.get('id')}")
+
+    def bearing(edge_id: str, incoming: bool) -> float:
+        # angle of the direction the edge comes from (incoming) or goes to (outgoing), seen
+        # from the junction centre, measured counter-clockwise from the south
+        lane = next(la for la in lanes.values() if la.edge == edge_id)
+        far = lane.shape[0] if incoming else lane.shape[-1]
+        v = far - center
+        return float((np.degrees(np.arctan2(v[1], v[0])) + 90.0) % 360.0)
+
+    incoming = tuple(sorted({m.from_edge for m in movements}, key=lambda e: bearing(e, True)))
+    outgoing = tuple(sorted({m.to_edge for m in movements}, key=lambda e: bearing(e, False)))
+    order = {"r": 0, "R": 0, "s": 1, "l": 2, "L": 2, "t": 3}
+    movements.sort(key=lambda m: (incoming.index(m.from_edge), m.from_lane,
+                                  order.get(m.direction, 4), m.to_lane))
+    movements = [Movement(i, *(getattr(m, f) for f in
+                               ("from_edge", "from_lane", "to_edge", "to_lane", "direction",
+                                "internal_lanes", "path_length")))
+                 for i, m in enumerate(movements)]
+    return NetFile(path, junction.get("id"), center, lanes, incoming, outgoing,
+                   tuple(movements))
