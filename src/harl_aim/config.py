@@ -37,12 +37,17 @@ def check_fields(cfg: object) -> None:
         value = getattr(cfg, f.name)
         if isinstance(value, float) and not math.isfinite(value):
             raise UsageError(f"{flag_name(f.name)} must be a finite number (got {value})")
+        lo = next((k for k in ("ge", "gt") if k in f.metadata), None)
+        hi = next((k for k in ("le", "lt") if k in f.metadata), None)
         for key, (sym, ok) in _OPS.items():
             if key in f.metadata and value is not None and not ok(value, f.metadata[key]):
                 unit = f" {f.metadata['unit']}" if f.metadata.get("unit") else ""
-                raise UsageError(
-                    f"{flag_name(f.name)} must be {sym} {f.metadata[key]}{unit} (got {value})"
-                )
+                if lo and hi:
+                    allowed = (f"in {'[' if lo == 'ge' else '('}{f.metadata[lo]:g}, "
+                               f"{f.metadata[hi]:g}{']' if hi == 'le' else ')'}{unit}")
+                else:
+                    allowed = f"{sym} {f.metadata[key]:g}{unit}"
+                raise UsageError(f"{flag_name(f.name)} must be {allowed} (got {value:g})")
 
 
 def override(cfg: T, **changes: Any) -> T:

@@ -1,9 +1,12 @@
-"""`fixed-time`: a pre-timed signal with a 120 s cycle (the paper's), one approach green at a time.
+"""`fixed-time`: a pre-timed signal with a 120 s cycle (the paper's), run round-robin.
 
-Split phasing: each incoming road gets its own green for all its movements in turn, then yellow
-and all-red. With lanes shared by straight and turning traffic no protected-left phase exists,
-and permissive lefts would leave left-turners blocking the straight traffic behind them in the
-shared lane; split phasing has no conflicting movement green together at all.
+Two phase plans (docs/design.md says why the default is `two-phase`):
+- `two-phase`: opposite approaches green together; straight and right turns have priority,
+  left turns are permissive (SUMO's 'g': they yield to the opposing straight traffic, waiting
+  inside the junction so the straight traffic behind them in the shared lane can go on);
+- `split`: one approach at a time, all its movements protected; no two conflicting movements
+  are ever green together, at the price of a quarter of the cycle per approach.
+Every green ends with yellow, then all-red. Nets with other than 4 approaches use `split`.
 """
 
 from __future__ import annotations
@@ -15,25 +18,43 @@ import numpy as np
 from harl_aim.config import check_fields, param
 from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
 from harl_aim.scenario.build import Scenario
+from harl_aim.scenario.netfile import NetFile
 from harl_aim.sim.snapshot import Snapshot
+
+PHASE_PLANS = ("two-phase", "split")
 
 
 @dataclass(frozen=True)
 class FixedTimeConfig:
-    cycle: float = param(120.0, "cycle length, all approaches once", "s", gt=0)
+    cycle: float = param(120.0, "cycle length, every phase once", "s", gt=0)
     yellow: float = param(3.0, "yellow after each green", "s", ge=0)
     all_red: float = param(2.0, "all-red clearance after each yellow", "s", ge=0)
+    phase_plan: str = param("two-phase", f"phase plan, one of {', '.join(PHASE_PLANS)}")
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.phase_plan not in PHASE_PLANS:
+            from harl_aim.errors import UsageError
+            raise UsageError(f"--phase-plan must be one of {', '.join(PHASE_PLANS)} "
+                             f"(got {self.phase_plan!r})")
 
 
-def phase_states(approach_of_link: np.ndarray, n_approaches: int) -> list[str]:
-    """Per approach p: the green, yellow and red states of the phase that serves p."""
+def phase_states(net: NetFile, signal_links: np.ndarray, plan: str) -> list[tuple[str, str, str]]:
+    """Per phase: its (green, yellow, red) link states; link l serves movement signal_links[l]."""
+    approach = np.array([net.incoming_edges.index(m.from_edge) for m in net.movements])
+    is_left = np.array([m.is_left for m in net.movements])
+    n = len(net.incoming_edges)
+    if plan == "two-phase" and n == 4:
+        groups, permissive = [(0, 2), (1, 3)], is_left
+    else:
+        groups, permissive = [(p,) for p in range(n)], np.zeros(len(is_left), dtype=bool)
     states = []
-    for p in range(n_approaches):
-        serves = approach_of_link == p
-        states.append(["".join(c if s else "r" for s in serves) for c in ("G", "y", "r")])
+    for group in groups:
+        on = np.isin(approach[signal_links], group)
+        green = "".join(("g" if permissive[m] else "G") if s else "r"
+                        for s, m in zip(on, signal_links))
+        yellow = "".join("y" if s else "r" for s in on)
+        states.append((green, yellow, "r" * len(on)))
     return states
 
 
@@ -46,20 +67,17 @@ class FixedTime(Controller):
 
     def reset(self, scenario: Scenario, signal_links: np.ndarray | None) -> None:
         super().reset(scenario, signal_links)
-        net = scenario.net
-        approach = np.array([net.incoming_edges.index(m.from_edge) for m in net.movements])
-        self.n_phases = len(net.incoming_edges)
-        self.slot = self.config.cycle / self.n_phases
+        self.states = phase_states(scenario.net, signal_links, self.config.phase_plan)
+        self.slot = self.config.cycle / len(self.states)
         self.green = self.slot - self.config.yellow - self.config.all_red
         if self.green <= 0:
-            raise ValueError(f"cycle {self.config.cycle} s leaves no green for "
-                             f"{self.n_phases} phases")
-        self.states = phase_states(approach[signal_links], self.n_phases)
+            raise ValueError(f"a {self.config.cycle} s cycle leaves no green for "
+                             f"{len(self.states)} phases")
         self._last: str | None = None
 
     def state_at(self, t: float) -> str:
         in_cycle = t % self.config.cycle
-        phase = min(int(in_cycle // self.slot), self.n_phases - 1)
+        phase = min(int(in_cycle // self.slot), len(self.states) - 1)
         in_phase = in_cycle - phase * self.slot
         color = 0 if in_phase < self.green else 1 if in_phase < self.green + self.config.yellow \
             else 2

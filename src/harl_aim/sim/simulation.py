@@ -88,12 +88,13 @@ class Simulation:
     # -- stepping ---------------------------------------------------------------------------
     def step(self) -> Snapshot:
         sumo = self._sumo
-        sumo.simulationStep()
         sim, veh = sumo.simulation, sumo.vehicle
+        started = float(sim.getTime())
+        sumo.simulationStep()
         departed = sim.getDepartedIDList()
         for vid in departed:
             veh.subscribe(vid, self._vars)
-        collisions = tuple(Collision(float(sim.getTime()), vehicle_index(c.collider),
+        collisions = tuple(Collision(started, vehicle_index(c.collider),
                                      vehicle_index(c.victim), c.type, c.lane, float(c.pos))
                            for c in sim.getCollisions())
         collided = {c.collider for c in collisions} | {c.victim for c in collisions}

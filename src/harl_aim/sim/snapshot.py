@@ -12,7 +12,7 @@ class Collision:
     """One collision event as SUMO reports it (each colliding pair once)."""
 
     time: float
-    """Simulation time of the step in which it happened [s]."""
+    """Start of the step in which it happened (as in SUMO's collision output) [s]."""
     collider: int
     victim: int
     kind: str

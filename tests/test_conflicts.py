@@ -1,0 +1,76 @@
+"""Conflict points: count, symmetry, and agreement with a brute-force computation."""
+
+import numpy as np
+import pytest
+import sumolib
+
+from harl_aim.scenario.conflicts import CROSSING, MERGE, compute_conflict_points
+
+
+def test_count_by_kind(default_scenario):
+    cp = default_scenario.conflicts
+    # Crossings, per approach pair (R right, S0/S1 straight on lanes 0/1, L left):
+    #   straights of perpendicular approaches: 2 x 2 per pair, 4 pairs          = 16
+    #   a left turn vs the 2 opposing straights, 4 lefts                         =  8
+    #   a left turn vs the 2 straights coming from its left-hand side, 4 lefts   =  8
+    #   left vs left of perpendicular approaches, 4 pairs (opposite lefts pass)  =  4
+    # Merges: each of the 8 exit lanes receives exactly two movements           =  8
+    assert int(np.sum(cp.kind == CROSSING)) == 36
+    assert int(np.sum(cp.kind == MERGE)) == 8
+    assert cp.count == 44
+
+
+def test_four_fold_rotational_symmetry(default_scenario):
+    cp = default_scenario.conflicts
+    center = default_scenario.net.center
+    rel = cp.xy - center
+    rotated = rel @ np.array([[0.0, 1.0], [-1.0, 0.0]])  # 90 degrees counter-clockwise
+    gaps = np.linalg.norm(rotated[:, None, :] - rel[None, :, :], axis=2).min(axis=1)
+    assert gaps.max() < 0.05
+    # and every movement sees the same conflicts as its rotated counterpart
+    counts = [len(cp.of_movement(m.index)[0]) for m in default_scenario.net.movements]
+    assert counts[0:4] == counts[4:8] == counts[8:12] == counts[12:16]
+
+
+def test_distances_ordered_and_inside_the_junction(default_scenario):
+    cp = default_scenario.conflicts
+    for m in default_scenario.net.movements:
+        _, dist = cp.of_movement(m.index)
+        assert np.all(np.diff(dist) >= 0)
+        assert np.all((dist > 0) & (dist <= m.path_length + 1e-9))
+
+
+def _dense(points: np.ndarray, step: float = 0.02) -> np.ndarray:
+    out = [points[:1]]
+    for a, b in zip(points[:-1], points[1:]):
+        n = max(int(np.linalg.norm(b - a) / step), 1)
+        out.append(a + (b - a) * np.linspace(0, 1, n + 1)[1:, None])
+    return np.concatenate(out)
+
+
+def test_matches_brute_force_from_sumolib_shapes(default_scenario):
+    """Resample every movement's internal-lane shapes (read with sumolib) every 2 cm and find
+    the places where two paths come within 5 cm: these must be exactly our conflict points."""
+    net = sumolib.net.readNet(str(default_scenario.net.path), withInternal=True)
+    movements = default_scenario.net.movements
+    paths = [_dense(np.concatenate([np.array(net.getLane(lane).getShape())
+                                    for lane in m.internal_lanes])) for m in movements]
+    cp = compute_conflict_points(default_scenario.net)
+    found = []
+    for i in range(len(movements)):
+        for j in range(i + 1, len(movements)):
+            if movements[i].from_lane == movements[j].from_lane:
+                continue  # diverging paths share their start on purpose
+            d = np.linalg.norm(paths[i][:, None, :] - paths[j][None, :, :], axis=2)
+            close = np.argwhere(d < 0.05)
+            if len(close) == 0:
+                continue
+            # one conflict per run of close samples along path i, at its closest pair
+            close = close[np.argsort(close[:, 0])]
+            for run in np.split(close, np.flatnonzero(np.diff(close[:, 0]) > 10) + 1):
+                a, b = run[np.argmin(d[run[:, 0], run[:, 1]])]
+                found.append((i, j, (paths[i][a] + paths[j][b]) / 2))
+    assert len(found) == cp.count
+    for i, j, xy in found:
+        ours = cp.xy[(cp.movements[:, 0] == i) & (cp.movements[:, 1] == j)]
+        assert np.linalg.norm(ours - xy, axis=1).min() == pytest.approx(0, abs=0.1)
