@@ -1,5 +1,7 @@
 """Conflict points: count, symmetry, and agreement with a brute-force computation."""
 
+import itertools
+
 import numpy as np
 import pytest
 import sumolib
@@ -42,7 +44,7 @@ def test_distances_ordered_and_inside_the_junction(default_scenario):
 
 def _dense(points: np.ndarray, step: float = 0.02) -> np.ndarray:
     out = [points[:1]]
-    for a, b in zip(points[:-1], points[1:]):
+    for a, b in itertools.pairwise(points):
         n = max(int(np.linalg.norm(b - a) / step), 1)
         out.append(a + (b - a) * np.linspace(0, 1, n + 1)[1:, None])
     return np.concatenate(out)

@@ -50,7 +50,8 @@ def test_fuel_matches_sumo_outputs(tmp_path):
 
     done = ~np.isnan(rec.t_exit) & ~np.isnan(rec.t_enter)
     assert done.sum() > 20
-    np.testing.assert_allclose(rec.fuel_window_mg[done], window_mg[done], rtol=1e-4)  # the file rounds to 0.01 mg/s
+    # the emission file rounds to 0.01 mg/s
+    np.testing.assert_allclose(rec.fuel_window_mg[done], window_mg[done], rtol=1e-4)
     assert rec.fuel_window_mg[done].min() > 0
 
     # whole trip: tripinfo also counts the step in which the vehicle arrives, which no per-step

@@ -32,7 +32,7 @@ def flag_name(name: str) -> str:
 
 
 def check_fields(cfg: object) -> None:
-    """Raise UsageError naming the flag, the allowed range and the value, for the first bad field."""
+    """Raise UsageError naming the flag, its allowed range and the value of the first bad field."""
     for f in dataclasses.fields(cfg):
         value = getattr(cfg, f.name)
         if isinstance(value, float) and not math.isfinite(value):

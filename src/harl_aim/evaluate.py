@@ -37,11 +37,12 @@ class RunConfig:
 
 
 def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
-                 gui: bool = False, extra_options: dict[str, str] | None = None) -> Recorder:
+                 gui: bool = False, backend: str | None = None,
+                 extra_options: dict[str, str] | None = None) -> Recorder:
     """Simulate `scenario` to its end under `controller`; returns the per-vehicle records."""
     rec = Recorder(len(scenario.demand), scenario.net.path_lengths, run.step_length,
                    run.window_start)
-    with Simulation(scenario, signalized=controller.signalized, gui=gui,
+    with Simulation(scenario, signalized=controller.signalized, gui=gui, backend=backend,
                     extra_options=extra_options) as sim:
         controller.reset(scenario, sim.signal_links)
         n_steps = round(run.end_time / run.step_length)

@@ -67,5 +67,5 @@ def build_scenario(cfg: ScenarioConfig, folder: Path, *, end_time: float, seed: 
     sumocfg_tls = folder / "scenario.tls.sumocfg"
     write_sumocfg(sumocfg, net_path, routes, options)
     write_sumocfg(sumocfg_tls, tls_path, routes, options)
-    return Scenario(cfg, vehicles, net, net_tls, compute_conflict_points(net), demand, folder, sumocfg,
-                    sumocfg_tls, step_length, end_time)
+    return Scenario(cfg, vehicles, net, net_tls, compute_conflict_points(net), demand, folder,
+                    sumocfg, sumocfg_tls, step_length, end_time)

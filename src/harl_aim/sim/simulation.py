@@ -24,8 +24,8 @@ SPEED_MODE_CONTROLLED = 0b100111
 SPEED_MODE_DEFAULT = 0b011111
 
 
-def _backend(gui: bool) -> ModuleType:
-    if gui:
+def _backend(name: str) -> ModuleType:
+    if name == "traci":
         import traci
         return traci
     import libsumo
@@ -36,7 +36,8 @@ class Simulation:
     """One SUMO run. Use as a context manager; `step()` advances one step and returns a Snapshot."""
 
     def __init__(self, scenario: Scenario, *, signalized: bool = False, gui: bool = False,
-                 extra_options: dict[str, str] | None = None) -> None:
+                 backend: str | None = None, extra_options: dict[str, str] | None = None) -> None:
+        """`backend` is "libsumo" (default) or "traci" (always, with `gui`)."""
         self.scenario = scenario
         self.signalized = signalized
         self.net = scenario.net_signalized if signalized else scenario.net
@@ -49,7 +50,9 @@ class Simulation:
             self._cmd += [f"--{key}", value]
         if gui:
             self._cmd += ["--start", "true", "--quit-on-end", "true"]
-        self._gui = gui
+        self._backend = "traci" if gui else (backend or "libsumo")
+        if self._backend not in ("libsumo", "traci"):
+            raise ValueError(f"backend must be 'libsumo' or 'traci' (got {backend!r})")
         self._sumo: ModuleType | None = None
         self._controlled: set[int] = set()
         self.signal_links: np.ndarray | None = None
@@ -64,7 +67,7 @@ class Simulation:
         self.close()
 
     def start(self) -> None:
-        sumo = _backend(self._gui)
+        sumo = _backend(self._backend)
         sumo.start(self._cmd)
         self._sumo = sumo
         tc = sumo.constants

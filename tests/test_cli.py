@@ -1,0 +1,66 @@
+"""The `harl-aim` command in a subprocess: output, saved files, determinism, bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def harl_aim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harl_aim.cli", *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=600)
+
+
+@pytest.mark.parametrize(("args", "says"), [
+    (["--flow", "-5"], "--flow must be in (0, 3600] veh/lane/h (got -5)"),
+    (["--hv-share", "1.5"], "--hv-share must be in [0, 1] (got 1.5)"),
+    (["--duration", "0"], "--duration must be in (0, 86400] s (got 0)"),
+    (["--method", "nope"], "unknown method 'nope'; known:"),
+    (["--net", "does/not/exist.net.xml"], "net file not found: does/not/exist.net.xml"),
+    (["--net", "pyproject.toml"], "is not valid XML"),
+    (["--flow", "lots"], "argument --flow: invalid float value: 'lots'"),
+])
+def test_bad_input_one_line_exit_2_nothing_written(tmp_path, args, says):
+    out = tmp_path / "out"
+    proc = harl_aim("evaluate", "--out", str(out), *args)
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("harl-aim: ") and says in lines[0]
+    assert not out.exists()
+
+
+@pytest.mark.sumo
+def test_evaluate_prints_metrics_writes_files_and_repeats_exactly(tmp_path):
+    runs = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        proc = harl_aim("evaluate", "--method", "fixed-time", "--flow", "450",
+                        "--duration", "900", "--seed", "1", "--out", str(out))
+        assert proc.returncode == 0, proc.stderr
+        for column in ("C [1/h]", "t_cross [s]", "std_t [s]", "F [ml/veh]", "throughput",
+                       "time loss", "backlog"):
+            assert column in proc.stdout
+        assert (out / "vehicles.csv").read_text().count("\n") > 500
+        runs.append((out / "metrics.json").read_text())
+    assert runs[0] == runs[1]
+    metrics = json.loads(runs[0])
+    assert metrics["collisions_per_hour"] == 0.0
+    assert 0 < metrics["t_cross_mean"] < 200 and metrics["vehicles_measured"] > 300
+
+
+@pytest.mark.sumo
+def test_scenario_build_and_evaluate_on_a_users_net(tmp_path):
+    proc = harl_aim("scenario", "build", "--out", str(tmp_path / "sc"), "--duration", "60")
+    assert proc.returncode == 0, proc.stderr
+    assert "movements: 16, conflict points: 44" in proc.stdout
+    net = tmp_path / "sc" / "intersection.net.xml"
+    assert (tmp_path / "sc" / "scenario.sumocfg").exists()
+    proc = harl_aim("evaluate", "--method", "sumo-priority", "--net", str(net), "--duration",
+                    "60", "--warmup", "30", "--out", str(tmp_path / "ev"))
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "ev" / "metrics.json").read_text())["vehicles_measured"] > 0
