@@ -71,8 +71,10 @@ class Simulation:
         sumo.start(self._cmd)
         self._sumo = sumo
         tc = sumo.constants
-        self._vars = (tc.VAR_POSITION, tc.VAR_SPEED, tc.VAR_ANGLE, tc.VAR_LANE_ID,
-                      tc.VAR_LANEPOSITION, tc.VAR_FUELCONSUMPTION, tc.VAR_TIMELOSS)
+        # position and heading are not read: LaneTable.position derives them exactly from
+        # lane and lane position, and every variable read costs SUMO time in each step
+        self._vars = (tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_SPEED, tc.VAR_FUELCONSUMPTION,
+                      tc.VAR_TIMELOSS)
         if self.signalized:
             tls = self.net.junction_id
             by_lanes = {(m.from_lane, m.to_lane): m.index for m in self.net.movements}
@@ -107,21 +109,20 @@ class Simulation:
 
         results = veh.getAllSubscriptionResults()
         n = len(results)
-        pos_id, speed_id, angle_id, lane_id, lpos_id, fuel_id, loss_id = self._vars
+        lane_id, lpos_id, speed_id, fuel_id, loss_id = self._vars
         code = self.lanes.code
-        index = np.fromiter((vehicle_index(v) for v in results), dtype=np.int64, count=n)
-        rows = results.values()
-        xy = np.array([r[pos_id] for r in rows], dtype=float).reshape(n, 2)
-        table = np.array([(r[speed_id], r[angle_id], code[r[lane_id]], r[lpos_id], r[fuel_id],
-                           r[loss_id]) for r in rows], dtype=float).reshape(n, 6)
-        lane = table[:, 2].astype(np.int64)
+        index = np.fromiter(map(vehicle_index, results), dtype=np.int64, count=n)
+        table = np.array([(code[r[lane_id]], r[lpos_id], r[speed_id], r[fuel_id], r[loss_id])
+                          for r in results.values()], dtype=float).reshape(n, 5)
+        lane = table[:, 0].astype(np.int64)
         movement = self._movement[index]
+        dist = self.lanes.dist_to_stop(lane, table[:, 1], movement)
+        xy, angle = self.lanes.position(movement, dist, self.scenario.vehicles.length)
         return Snapshot(
             time=float(sim.getTime()), index=index, is_hv=self._is_hv[index], movement=movement,
-            xy=xy, speed=table[:, 0], angle=table[:, 1], lane=lane,
-            dist_to_stop=self.lanes.dist_to_stop(lane, table[:, 3], movement),
-            in_junction=self.lanes.kind[lane] == INTERNAL, fuel_rate=table[:, 4],
-            time_loss=table[:, 5],
+            xy=xy, speed=table[:, 2], angle=angle, lane=lane, dist_to_stop=dist,
+            in_junction=self.lanes.kind[lane] == INTERNAL, fuel_rate=table[:, 3],
+            time_loss=table[:, 4],
             departed=np.fromiter(map(vehicle_index, departed), dtype=np.int64),
             arrived=np.array(arrived, dtype=np.int64), collisions=collisions,
             pending=len(sim.getPendingVehicles()))

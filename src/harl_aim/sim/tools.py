@@ -10,26 +10,32 @@ from pathlib import Path
 from harl_aim.errors import UsageError
 
 
-def sumo_home() -> Path:
-    """SUMO's install folder: $SUMO_HOME if set, else the `eclipse-sumo` package's."""
-    if os.environ.get("SUMO_HOME"):
-        return Path(os.environ["SUMO_HOME"])
+def _bin_folders() -> list[Path]:
+    """Where SUMO's programs may be: the `eclipse-sumo` wheel first, then $SUMO_HOME/bin.
+
+    The wheel comes first because importing libsumo points $SUMO_HOME at its data folder,
+    which holds no programs.
+    """
+    folders = []
     try:
         import sumo  # the eclipse-sumo wheel; imported here, never at module import time
-    except ImportError as exc:
-        raise UsageError("SUMO is not installed: run `make test` or "
-                         "`pip install eclipse-sumo==1.28.*`") from exc
-    return Path(sumo.SUMO_HOME)
+        folders.append(Path(sumo.SUMO_HOME) / "bin")
+    except ImportError:
+        pass
+    if os.environ.get("SUMO_HOME"):
+        folders.append(Path(os.environ["SUMO_HOME"]) / "bin")
+    return folders
 
 
 def binary(name: str) -> str:
     """Full path of a SUMO program such as `sumo`, `sumo-gui` or `netconvert`."""
-    candidate = sumo_home() / "bin" / name
-    if candidate.exists():
-        return str(candidate)
+    for folder in _bin_folders():
+        if (folder / name).exists():
+            return str(folder / name)
     found = shutil.which(name)
     if found is None:
-        raise UsageError(f"SUMO program {name!r} not found under {sumo_home()} or on PATH")
+        raise UsageError(f"SUMO program {name!r} not found: install SUMO with `make test` or "
+                         "`pip install eclipse-sumo==1.28.*`")
     return found
 
 
