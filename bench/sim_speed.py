@@ -64,7 +64,7 @@ def run_bare(scenario: Scenario, steps: int) -> Result:
 def run_ours(scenario: Scenario, steps: int) -> Result:
     """The per-step body of `harl_aim.evaluate.run_scenario`, with a timer after the warm-up."""
     from harl_aim.control import make_controller
-    from harl_aim.evaluate import RunConfig
+    from harl_aim.evaluate import RunConfig, control_step
     from harl_aim.metrics import Recorder
     from harl_aim.sim.simulation import Simulation
 
@@ -81,15 +81,7 @@ def run_ours(scenario: Scenario, steps: int) -> Result:
         for i in range(n_warm + steps):
             if i == n_warm:
                 t0 = time.perf_counter()
-            snap = sim.step()
-            rec.update(snap)
-            cmd = controller.act(snap)
-            if len(cmd.release):
-                sim.release(cmd.release)
-            if len(cmd.vehicles):
-                sim.apply_speeds(cmd.vehicles, cmd.speeds)
-            if cmd.signal is not None:
-                sim.set_signal(cmd.signal)
+            snap = control_step(sim, controller, rec)
             if i >= n_warm:
                 n_vehicles += len(snap.index)
         seconds = time.perf_counter() - t0

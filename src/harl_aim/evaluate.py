@@ -13,6 +13,7 @@ from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
 from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
 from harl_aim.sim.simulation import Simulation
+from harl_aim.sim.snapshot import Snapshot
 
 
 @dataclass(frozen=True)
@@ -47,16 +48,22 @@ def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
         controller.reset(scenario, sim.signal_links)
         n_steps = round(run.end_time / run.step_length)
         for _ in range(n_steps):
-            snap = sim.step()
-            rec.update(snap)
-            cmd = controller.act(snap)
-            if len(cmd.release):
-                sim.release(cmd.release)
-            if len(cmd.vehicles):
-                sim.apply_speeds(cmd.vehicles, cmd.speeds)
-            if cmd.signal is not None:
-                sim.set_signal(cmd.signal)
+            control_step(sim, controller, rec)
     return rec
+
+
+def control_step(sim: Simulation, controller: Controller, rec: Recorder) -> Snapshot:
+    """One step of a run: SUMO advances, the metrics record, the controller's command applies."""
+    snap = sim.step()
+    rec.update(snap)
+    cmd = controller.act(snap)
+    if len(cmd.release):
+        sim.release(cmd.release)
+    if len(cmd.vehicles):
+        sim.apply_speeds(cmd.vehicles, cmd.speeds)
+    if cmd.signal is not None:
+        sim.set_signal(cmd.signal)
+    return snap
 
 
 def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
