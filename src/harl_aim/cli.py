@@ -46,17 +46,9 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _check_net(path: Path | None) -> None:
-    if path is None:
-        return
-    from harl_aim.scenario.netfile import read_net
-    read_net(path)
-
-
 def _cmd_scenario_build(ns: argparse.Namespace) -> None:
     run = from_args(RunConfig, ns)
     cfg = from_args(ScenarioConfig, ns)
-    _check_net(ns.net)
     sc = build_scenario(cfg, ns.out, end_time=run.end_time, seed=run.seed,
                         step_length=run.step_length, net_file=ns.net)
     print(f"net:       {sc.net.path}\nroutes:    {sc.folder / 'routes.rou.xml'} "
@@ -66,13 +58,10 @@ def _cmd_scenario_build(ns: argparse.Namespace) -> None:
 
 
 def _cmd_evaluate(ns: argparse.Namespace) -> None:
-    from harl_aim.control import make_controller
     from harl_aim.report.table import markdown_table
 
     run = from_args(RunConfig, ns)
     cfg = from_args(ScenarioConfig, ns)
-    make_controller(run.method)  # an unknown name fails before anything is written
-    _check_net(ns.net)
     started = time.perf_counter()
     summary = evaluate(run, cfg, ns.out, gui=ns.gui, net_file=ns.net)
     print(f"{run.method} at {cfg.flow:g} veh/lane/h, HV share {cfg.hv_share:g}, "

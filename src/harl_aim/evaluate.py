@@ -69,7 +69,7 @@ def control_step(sim: Simulation, controller: Controller, rec: Recorder) -> Snap
 def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
              net_file: Path | None = None) -> Summary:
     """Evaluate one method once and write vehicles.csv, metrics.json and config.json to `out`."""
-    controller = make_controller(run.method)
+    controller = make_controller(run.method)  # an unknown name fails before anything is written
     out = Path(out)
     scenario = build_scenario(scenario_cfg, out / "scenario", end_time=run.end_time,
                               seed=run.seed, step_length=run.step_length, net_file=net_file)

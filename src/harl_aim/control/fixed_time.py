@@ -17,6 +17,7 @@ import numpy as np
 
 from harl_aim.config import check_fields, param
 from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
+from harl_aim.errors import UsageError
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.netfile import NetFile
 from harl_aim.sim.snapshot import Snapshot
@@ -34,7 +35,6 @@ class FixedTimeConfig:
     def __post_init__(self) -> None:
         check_fields(self)
         if self.phase_plan not in PHASE_PLANS:
-            from harl_aim.errors import UsageError
             raise UsageError(f"--phase-plan must be one of {', '.join(PHASE_PLANS)} "
                              f"(got {self.phase_plan!r})")
 

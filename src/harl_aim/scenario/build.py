@@ -44,11 +44,12 @@ def build_scenario(cfg: ScenarioConfig, folder: Path, *, end_time: float, seed: 
     """
     vehicles = vehicles or VehicleSpec()
     folder = Path(folder)
+    if net_file is not None:
+        read_net(net_file)  # a bad file fails with its reason before anything is written
     folder.mkdir(parents=True, exist_ok=True)
     if net_file is None:
         net_path = build_network(cfg, folder)
     else:
-        net = read_net(net_file)  # fail early, with the reason, on a bad file
         net_path = folder / "intersection.net.xml"
         if Path(net_file).resolve() != net_path.resolve():
             shutil.copyfile(net_file, net_path)
