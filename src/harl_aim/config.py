@@ -78,8 +78,3 @@ def from_args(cls: type[T], ns: argparse.Namespace, base: T | None = None) -> T:
              if getattr(ns, f.name, None) is not None}
     return override(base if base is not None else cls(), **given)
 
-
-def describe(cls: type) -> list[tuple[str, Any, str, str]]:
-    """(name, default, unit, help) per field: the source of the docs' settings tables."""
-    return [(f.name, f.default, f.metadata.get("unit", ""), f.metadata.get("help", ""))
-            for f in dataclasses.fields(cls)]

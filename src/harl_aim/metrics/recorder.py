@@ -33,7 +33,6 @@ class Recorder:
         self.time_loss = nan.copy()
         """SUMO's time loss of the whole trip, last value seen [s]."""
         self.collided = np.zeros(n_vehicles, dtype=bool)
-        self.collision_time = nan.copy()
         self._prev_dist = np.full(n_vehicles, np.nan)
         self.collisions: list[Collision] = []
         self.pending = 0
@@ -64,4 +63,3 @@ class Recorder:
         for c in snap.collisions:
             self.collisions.append(c)
             self.collided[[c.collider, c.victim]] = True
-            self.collision_time[[c.collider, c.victim]] = t
