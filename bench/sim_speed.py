@@ -1,6 +1,10 @@
 """Steps/s of bare SUMO (libsumo, nothing but simulationStep) against the same high-flow run
 through our layer (Simulation snapshots + Recorder metrics + the fixed-time controller), both
 timed over the same simulated interval after a warm-up; the last line is `ratio=<ours/bare>`.
+
+The bare run gets the fixed-time controller's plan as a native SUMO program, so both carry
+the same traffic. The machine is shared and its speed drifts between runs, so the kinds
+alternate and the ratio is the median over repeats of ours/bare, each pair run back to back.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ COUNT_EVERY = 50
 @dataclass(frozen=True)
 class Result:
     seconds: float
+    """Wall time of the timed steps [s]."""
     steps: int
     mean_vehicles: float
 
@@ -39,14 +44,38 @@ def warmup_steps() -> int:
     return round(WARMUP / STEP_LENGTH)
 
 
+def native_fixed_time_program(libsumo, scenario: Scenario) -> None:
+    """Give SUMO the fixed-time controller's own plan as a native program, so that the bare
+    run carries the same traffic as ours without any Python per step."""
+    import numpy as np
+
+    from harl_aim.control.fixed_time import FixedTime
+
+    net = scenario.net_signalized
+    tls = net.junction_id
+    by_lanes = {(m.from_lane, m.to_lane): m.index for m in net.movements}
+    links = np.array([by_lanes[(link[0][0], link[0][1])]
+                      for link in libsumo.trafficlight.getControlledLinks(tls)])
+    plan = FixedTime()
+    plan.reset(scenario, links)
+    cfg = plan.config
+    phases = [libsumo.trafficlight.Phase(duration, state)
+              for green, yellow, red in plan.states
+              for duration, state in ((plan.green, green), (cfg.yellow, yellow),
+                                      (cfg.all_red, red))]
+    libsumo.trafficlight.setProgramLogic(tls, libsumo.trafficlight.Logic("bench", 0, 0, phases))
+    libsumo.trafficlight.setProgram(tls, "bench")
+
+
 def run_bare(scenario: Scenario, steps: int) -> Result:
-    """libsumo alone on the signalized config; SUMO runs the net's own signal program."""
+    """libsumo alone on the signalized config, running the fixed-time plan natively."""
     import libsumo
 
     from harl_aim.sim.tools import binary
 
     libsumo.start([binary("sumo"), "-c", str(scenario.sumocfg_signalized)])
     try:
+        native_fixed_time_program(libsumo, scenario)
         for _ in range(warmup_steps()):
             libsumo.simulationStep()
         counts: list[int] = []
@@ -106,7 +135,7 @@ def measure(ctx: mp.context.SpawnContext, kind: str, scenario: Scenario, steps: 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--repeats", type=int, default=3, help="runs of each kind (default 3)")
+    parser.add_argument("--repeats", type=int, default=5, help="runs of each kind (default 5)")
     parser.add_argument("--steps", type=int, default=6000,
                         help="timed steps after the warm-up (default 6000)")
     args = parser.parse_args()
@@ -133,13 +162,15 @@ def main() -> None:
 
     bare = statistics.median(r.steps_per_s for r in results["bare"])
     ours = statistics.median(r.steps_per_s for r in results["ours"])
+    pairs = list(zip(results["ours"], results["bare"]))
+    ratio = statistics.median(o.steps_per_s / b.steps_per_s for o, b in pairs)
     bare_veh = statistics.fmean(r.mean_vehicles for r in results["bare"])
     ours_veh = statistics.fmean(r.mean_vehicles for r in results["ours"])
     print(f"bare_steps_per_s={bare:.1f}")
     print(f"ours_steps_per_s={ours:.1f}")
     print(f"mean_vehicles bare={bare_veh:.1f} ours={ours_veh:.1f}")
     print(f"total_wall_s={time.perf_counter() - started:.1f}")
-    print(f"ratio={ours / bare:.2f}")
+    print(f"ratio={ratio:.2f}")
 
 
 if __name__ == "__main__":

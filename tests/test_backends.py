@@ -17,5 +17,5 @@ def test_traci_and_libsumo_records_are_identical(tmp_path):
     a = run_scenario(sc, make_controller("fixed-time"), run, backend="libsumo")
     b = run_scenario(sc, make_controller("fixed-time"), run, backend="traci")
     assert np.isfinite(a.t_exit).sum() > 10
-    for field in ("depart", "t_enter", "t_exit", "fuel_trip_mg", "time_loss"):
+    for field in ("depart", "t_enter", "t_exit", "fuel_window_mg", "time_loss"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))

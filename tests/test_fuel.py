@@ -18,9 +18,10 @@ def test_fuel_matches_sumo_outputs(tmp_path):
     run = RunConfig(duration=120.0, warmup=0.0)
     sc = build_scenario(ScenarioConfig(flow=300.0), tmp_path, end_time=run.end_time, seed=2)
     emissions, tripinfo = tmp_path / "emissions.xml", tmp_path / "tripinfo.xml"
-    rec = run_scenario(sc, make_controller("fixed-time"), run, extra_options={
-        "emission-output": str(emissions), "tripinfo-output": str(tripinfo),
-        "device.emissions.probability": "1"})
+    rec = run_scenario(sc, make_controller("fixed-time"), run, read_fuel_everywhere=True,
+                       extra_options={"emission-output": str(emissions),
+                                      "tripinfo-output": str(tripinfo),
+                                      "device.emissions.probability": "1"})
 
     # distance to the stop line from SUMO's own lane positions, computed here with sumolib
     net = sumolib.net.readNet(str(sc.net_signalized.path), withInternal=True)
@@ -53,6 +54,9 @@ def test_fuel_matches_sumo_outputs(tmp_path):
     # the emission file rounds to 0.01 mg/s
     np.testing.assert_allclose(rec.fuel_window_mg[done], window_mg[done], rtol=1e-4)
     assert rec.fuel_window_mg[done].min() > 0
+    # by default fuel is read inside the window only: the window's figures do not change
+    default = run_scenario(sc, make_controller("fixed-time"), run)
+    np.testing.assert_array_equal(default.fuel_window_mg, rec.fuel_window_mg)
 
     # whole trip: tripinfo also counts the step in which the vehicle arrives, which no per-step
     # output shows (the vehicle is gone when the step ends); allow exactly that one step
@@ -61,6 +65,6 @@ def test_fuel_matches_sumo_outputs(tmp_path):
     for trip in trips:
         k = vehicle_index(trip.get("id"))
         fuel_abs = float(trip.find("emissions").get("fuel_abs"))
-        assert rec.fuel_trip_mg[k] == pytest.approx(trip_mg[k], rel=1e-4)
-        assert abs(rec.fuel_trip_mg[k] - fuel_abs) <= run.step_length * max_rate[k]
-        assert rec.fuel_trip_mg[k] <= fuel_abs + 0.01  # tripinfo rounds to 0.01 mg
+        assert rec.fuel_read_mg[k] == pytest.approx(trip_mg[k], rel=1e-4)
+        assert abs(rec.fuel_read_mg[k] - fuel_abs) <= run.step_length * max_rate[k]
+        assert rec.fuel_read_mg[k] <= fuel_abs + 0.01  # tripinfo rounds to 0.01 mg

@@ -38,17 +38,20 @@ class RunConfig:
 
 
 def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
-                 gui: bool = False, backend: str | None = None,
+                 gui: bool = False, backend: str | None = None, read_fuel_everywhere: bool = False,
                  extra_options: dict[str, str] | None = None) -> Recorder:
     """Simulate `scenario` to its end under `controller`; returns the per-vehicle records."""
     rec = Recorder(len(scenario.demand), scenario.net.path_lengths, run.step_length,
                    run.window_start)
-    with Simulation(scenario, signalized=controller.signalized, gui=gui, backend=backend,
-                    extra_options=extra_options) as sim:
+    sim = Simulation(scenario, signalized=controller.signalized, gui=gui, backend=backend,
+                     fuel_from=None if read_fuel_everywhere else run.window_start,
+                     extra_options=extra_options)
+    with sim:
         controller.reset(scenario, sim.signal_links)
         n_steps = round(run.end_time / run.step_length)
         for _ in range(n_steps):
             control_step(sim, controller, rec)
+    rec.set_time_loss(sim.trip_time_loss())
     return rec
 
 

@@ -73,7 +73,7 @@ def summarize(rec: Recorder, warmup: float, end_time: float) -> Summary:
 
 
 VEHICLE_COLUMNS = ("vehicle", "movement", "type", "depart_scheduled_s", "depart_s", "t_enter_s",
-                   "t_exit_s", "t_cross_s", "fuel_window_ml", "fuel_trip_ml", "time_loss_s",
+                   "t_exit_s", "t_cross_s", "fuel_window_ml", "time_loss_s",
                    "arrive_s", "collided", "measured")
 
 
@@ -93,7 +93,6 @@ def vehicles_csv(rec: Recorder, movement: np.ndarray, is_hv: np.ndarray,
                     cell(depart_scheduled[k]), cell(rec.depart[k]), cell(rec.t_enter[k]),
                     cell(rec.t_exit[k]), cell(rec.t_exit[k] - rec.t_enter[k]),
                     cell(rec.fuel_window_mg[k] / PETROL_DENSITY_MG_PER_ML),
-                    cell(rec.fuel_trip_mg[k] / PETROL_DENSITY_MG_PER_ML),
                     cell(rec.time_loss[k]), cell(rec.arrive[k]), int(rec.collided[k]),
                     int(ok[k])])
     return out.getvalue()

@@ -29,9 +29,11 @@ class Recorder:
         self.arrive = nan.copy()
         """Trip completed, collided vehicles excluded [s]."""
         self.fuel_window_mg = np.zeros(n_vehicles)
-        self.fuel_trip_mg = np.zeros(n_vehicles)
+        self.fuel_read_mg = np.zeros(n_vehicles)
+        """Fuel over every step in which it was read: the whole trip when the simulation reads
+        fuel everywhere [mg]."""
         self.time_loss = nan.copy()
-        """SUMO's time loss of the whole trip, last value seen [s]."""
+        """SUMO's time loss of the whole trip, from its tripinfo (`set_time_loss`) [s]."""
         self.collided = np.zeros(n_vehicles, dtype=bool)
         self._prev_dist = np.full(n_vehicles, np.nan)
         self.collisions: list[Collision] = []
@@ -52,14 +54,20 @@ class Recorder:
                 frac = (prev[crossed] - line[crossed]) / (prev[crossed] - d[crossed])
                 times[k[crossed]] = t - dt + frac * dt
         fuel_step = snap.fuel_rate * dt
-        self.fuel_trip_mg[k] += fuel_step
+        read = ~np.isnan(fuel_step)
+        self.fuel_read_mg[k[read]] += fuel_step[read]
         # a step counts for the window when the vehicle ends it inside the window
         inside = (d <= self.window_start) & (d > exit_line) & ~np.isnan(self.t_enter[k])
         self.fuel_window_mg[k[inside]] += fuel_step[inside]
-        self.time_loss[k] = snap.time_loss
         self._prev_dist[k] = d
         self.arrive[snap.arrived] = t
         self.pending = snap.pending
         for c in snap.collisions:
             self.collisions.append(c)
             self.collided[[c.collider, c.victim]] = True
+
+    def set_time_loss(self, time_loss: dict[int, float]) -> None:
+        """Whole-trip time loss per vehicle index, as SUMO's tripinfo reports it [s]."""
+        if time_loss:
+            k = np.fromiter(time_loss, dtype=np.int64, count=len(time_loss))
+            self.time_loss[k] = np.fromiter(time_loss.values(), dtype=float, count=len(k))

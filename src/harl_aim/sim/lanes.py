@@ -1,4 +1,5 @@
-"""Maps SUMO lane ids to codes and a vehicle's lane position to its distance to the stop line."""
+"""Where a vehicle is, from the one number read from SUMO each step: its distance to the stop
+line along its movement's path. Lane, position and heading all follow from the net's shapes."""
 
 from __future__ import annotations
 
@@ -13,15 +14,18 @@ INCOMING, INTERNAL, OUTGOING, OTHER = 0, 1, 2, 3
 
 @dataclass(frozen=True)
 class LaneTable:
-    """Per lane code: kind, and the terms of dist = base - pos - exit_factor * path_length."""
-
     ids: tuple[str, ...]
+    """SUMO lane id of each lane code."""
     code: dict[str, int]
     kind: np.ndarray
-    base: np.ndarray
-    exit_factor: np.ndarray
+    """(lanes,) INCOMING, INTERNAL, OUTGOING or OTHER."""
+    incoming_length: np.ndarray
+    """(M,) length of each movement's entrance lane [m]."""
     path_length: np.ndarray
-    """(M,) path length of each movement [m]."""
+    """(M,) distance from the stop line to the junction exit along each movement's path [m]."""
+    _lane_key: np.ndarray
+    _lane_code: np.ndarray
+    _stride: float
     paths: _Paths
 
     @classmethod
@@ -29,34 +33,41 @@ class LaneTable:
         ids = tuple(net.lanes)
         code = {lane: i for i, lane in enumerate(ids)}
         kind = np.full(len(ids), OTHER)
-        base = np.zeros(len(ids))
-        exit_factor = np.zeros(len(ids))
+        stride = 2 * max(la.length for la in net.lanes.values()) + 2 * max(net.path_lengths) + 10
+        keys, codes = [], []
         for m in net.movements:
-            i = code[m.from_lane]
-            kind[i], base[i] = INCOMING, net.lanes[m.from_lane].length
+            # each lane of the path, with the distance to the stop line where it begins
+            starts = [(m.from_lane, np.inf, INCOMING)]
             offset = 0.0
             for lane in m.internal_lanes:
-                i = code[lane]
-                if kind[i] == INTERNAL and base[i] != -offset:
-                    raise ValueError(f"internal lane {lane} lies on two movements' paths")
-                kind[i], base[i] = INTERNAL, -offset
+                starts.append((lane, -offset, INTERNAL))
                 offset += net.lanes[lane].length
-            i = code[m.to_lane]
-            kind[i], exit_factor[i] = OUTGOING, 1.0
-        return cls(ids, code, kind, base, exit_factor, net.path_lengths, _Paths.from_net(net))
+            starts.append((m.to_lane, -offset, OUTGOING))
+            for lane, start, k in starts:
+                kind[code[lane]] = k
+                # a lane holds lane positions (0, length]: dist in [start - length, start)
+                keys.append(m.index * stride - min(start, stride / 2))
+                codes.append(code[lane])
+        order = np.argsort(keys, kind="stable")
+        incoming = np.array([net.lanes[m.from_lane].length for m in net.movements])
+        return cls(ids, code, kind, incoming, net.path_lengths, np.array(keys)[order],
+                   np.array(codes)[order], stride, _Paths.from_net(net))
+
+    def lane_at(self, movement: np.ndarray, dist: np.ndarray) -> np.ndarray:
+        """Lane code of vehicles `dist` metres before the stop line on their movement's path."""
+        j = np.searchsorted(self._lane_key, movement * self._stride - dist, side="left") - 1
+        return self._lane_code[j]
 
     def position(self, movement: np.ndarray, dist: np.ndarray,
                  length: float) -> tuple[np.ndarray, np.ndarray]:
         """Front position (N, 2) [m] and heading (N,) [deg clockwise from north, the direction
         from the back to the front, as SUMO's angle] of vehicles `dist` metres before the stop
         line on their movement's path, from the lanes' shapes."""
-        front = self.paths.locate(movement, dist)
-        d = front - self.paths.locate(movement, dist + length)
-        return front, (90.0 - np.degrees(np.arctan2(d[:, 1], d[:, 0]))) % 360.0
-
-    def dist_to_stop(self, lane: np.ndarray, pos: np.ndarray, movement: np.ndarray) -> np.ndarray:
-        return self.base[lane] - pos - self.exit_factor[lane] * self.path_length[movement]
-
+        n = len(dist)
+        x, y = self.paths.locate(np.concatenate([movement, movement]),
+                                 np.concatenate([dist, dist + length]))
+        heading = np.degrees(np.arctan2(x[:n] - x[n:], y[:n] - y[n:])) % 360.0
+        return np.stack([x[:n], y[:n]], axis=1), heading
 
 
 @dataclass(frozen=True)
@@ -65,7 +76,11 @@ class _Paths:
     flat arrays, its vertices keyed by distance to the stop line, so that many vehicles are
     located in one vectorized pass."""
 
-    points: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    dx: np.ndarray
+    """x of the next vertex minus x of this one (0 after a path's last vertex) [m]."""
+    dy: np.ndarray
     dist: np.ndarray
     """Distance to the stop line of each vertex, decreasing along each path [m]."""
     first: np.ndarray
@@ -73,6 +88,8 @@ class _Paths:
     key: np.ndarray
     """movement * stride - dist: increasing over the whole flat array."""
     stride: float
+    inv_span: np.ndarray
+    """1 / (dist drop) of the segment starting at each vertex; 0 for empty ones."""
 
     @classmethod
     def from_net(cls, net: NetFile) -> _Paths:
@@ -92,16 +109,20 @@ class _Paths:
         first_arr = np.array(first)
         owner = np.repeat(np.arange(len(net.movements)), np.diff(first_arr))
         stride = float(np.abs(dist).max()) * 2 + 10.0
-        return cls(np.concatenate(points), dist, first_arr, owner * stride - dist, stride)
+        span = np.append(dist[:-1] - dist[1:], 0.0)
+        inv_span = np.divide(1.0, span, out=np.zeros_like(span), where=span > 0)
+        pts = np.concatenate(points)
+        step = np.vstack([np.diff(pts, axis=0), [0.0, 0.0]])
+        return cls(pts[:, 0].copy(), pts[:, 1].copy(), step[:, 0].copy(), step[:, 1].copy(),
+                   dist, first_arr, owner * stride - dist, stride, inv_span)
 
-    def locate(self, movement: np.ndarray, dist: np.ndarray) -> np.ndarray:
-        key = movement * self.stride - dist
-        j = np.searchsorted(self.key, key, side="right") - 1
-        j = np.clip(j, self.first[movement], self.first[movement + 1] - 2)
-        a, b = self.points[j], self.points[j + 1]
-        span = self.dist[j] - self.dist[j + 1]
-        t = np.clip((self.dist[j] - dist) / np.where(span > 0, span, 1.0), 0.0, 1.0)
-        return a + t[:, None] * (b - a)
+    def locate(self, movement: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x and y [m] of points `dist` metres before the stop line on the movements' paths,
+        clamped to the paths' ends."""
+        j = np.searchsorted(self.key, movement * self.stride - dist, side="right") - 1
+        j = np.minimum(np.maximum(j, self.first[movement]), self.first[movement + 1] - 2)
+        t = np.minimum(np.maximum((self.dist[j] - dist) * self.inv_span[j], 0.0), 1.0)
+        return self.x[j] + t * self.dx[j], self.y[j] + t * self.dy[j]
 
 
 def _along(lane, to_dist) -> tuple[np.ndarray, np.ndarray]:

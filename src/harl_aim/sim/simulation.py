@@ -2,10 +2,18 @@
 
 libsumo runs SUMO inside this process (one simulation per process); TraCI over a socket is
 used only for sumo-gui. Both expose the same API, so the rest of this class does not care.
+
+Every value read from SUMO costs time inside each step, so per step and vehicle only the
+odometer is read; distance to the stop line, lane, position, heading and speed follow from it
+exactly (SUMO's Euler update moves a vehicle by speed x step). Fuel is read only where it is
+measured, and the trips' time loss comes from SUMO's tripinfo output at the end.
 """
 
 from __future__ import annotations
 
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from types import ModuleType
 
@@ -36,17 +44,32 @@ class Simulation:
     """One SUMO run. Use as a context manager; `step()` advances one step and returns a Snapshot."""
 
     def __init__(self, scenario: Scenario, *, signalized: bool = False, gui: bool = False,
-                 backend: str | None = None, extra_options: dict[str, str] | None = None) -> None:
-        """`backend` is "libsumo" (default) or "traci" (always, with `gui`)."""
+                 backend: str | None = None, fuel_from: float | None = 30.0,
+                 extra_options: dict[str, str] | None = None) -> None:
+        """`backend` is "libsumo" (default) or "traci" (always, with `gui`). Fuel is read for
+        vehicles from `fuel_from` metres before the stop line to the junction exit, or for
+        every vehicle on every step when `fuel_from` is None."""
         self.scenario = scenario
         self.signalized = signalized
         self.net = scenario.net_signalized if signalized else scenario.net
         self.lanes = LaneTable.from_net(self.net)
         self._movement = scenario.demand.movement
         self._is_hv = scenario.demand.is_hv
+        self.fuel_from = fuel_from
+        n = len(scenario.demand)
+        self._odometer = np.full(n, np.nan)
+        """Distance driven at the last step [m]; NaN before departure."""
+        self._dist_at_depart = np.full(n, np.nan)
+        """Distance to the stop line at insertion [m]."""
+        options = dict(extra_options or {})
+        self._scratch = None
+        if "tripinfo-output" not in options:
+            self._scratch = Path(tempfile.mkdtemp(prefix="harl-aim-"))
+            options["tripinfo-output"] = str(self._scratch / "tripinfo.xml")
+        self._tripinfo = Path(options["tripinfo-output"])
         cfg = scenario.sumocfg_signalized if signalized else scenario.sumocfg
         self._cmd = [binary("sumo-gui" if gui else "sumo"), "-c", str(Path(cfg))]
-        for key, value in (extra_options or {}).items():
+        for key, value in options.items():
             self._cmd += [f"--{key}", value]
         if gui:
             self._cmd += ["--start", "true", "--quit-on-end", "true"]
@@ -55,6 +78,14 @@ class Simulation:
             raise ValueError(f"backend must be 'libsumo' or 'traci' (got {backend!r})")
         self._sumo: ModuleType | None = None
         self._controlled: set[int] = set()
+        # the vehicles on the network, kept up to date from SUMO's departure and arrival
+        # events (asking SUMO for its id list and parsing ids every step costs more)
+        self._ids: list[str] = []
+        self._index = np.zeros(0, dtype=np.int64)
+        self._on_network = np.zeros(n, dtype=bool)
+        # departure times as SUMO reads them from the routes file, in its integer milliseconds
+        self._depart_ms = np.round(np.round(scenario.demand.depart, 2) * 1000).astype(np.int64)
+        self._inserted = 0
         self.signal_links: np.ndarray | None = None
         """Movement of each link index of the junction's traffic light (signalized runs)."""
 
@@ -70,11 +101,12 @@ class Simulation:
         sumo = _backend(self._backend)
         sumo.start(self._cmd)
         self._sumo = sumo
-        tc = sumo.constants
-        # position and heading are not read: LaneTable.position derives them exactly from
-        # lane and lane position, and every variable read costs SUMO time in each step
-        self._vars = (tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_SPEED, tc.VAR_FUELCONSUMPTION,
-                      tc.VAR_TIMELOSS)
+        # libsumo's own C function, without the Python wrapper around it: called once per
+        # vehicle and step, the wrapper alone costs about a tenth of a bare SUMO step
+        native = getattr(sumo, "_libsumo", None)
+        self._get_distance = getattr(native, "vehicle_getDistance", sumo.vehicle.getDistance)
+        self._get_fuel = getattr(native, "vehicle_getFuelConsumption",
+                                 sumo.vehicle.getFuelConsumption)
         if self.signalized:
             tls = self.net.junction_id
             by_lanes = {(m.from_lane, m.to_lane): m.index for m in self.net.movements}
@@ -86,6 +118,16 @@ class Simulation:
             self._sumo.close()
             self._sumo = None
 
+    def trip_time_loss(self) -> dict[int, float]:
+        """SUMO's time loss [s] of every completed trip, from its tripinfo output; call it
+        after `close()` (SUMO writes the file as it ends). Removes the scratch folder."""
+        try:
+            return {vehicle_index(t.get("id")): float(t.get("timeLoss"))
+                    for t in ET.parse(self._tripinfo).getroot().iter("tripinfo")}
+        finally:
+            if self._scratch is not None:
+                shutil.rmtree(self._scratch, ignore_errors=True)
+
     @property
     def time(self) -> float:
         return float(self._sumo.simulation.getTime())
@@ -96,36 +138,62 @@ class Simulation:
         sim, veh = sumo.simulation, sumo.vehicle
         started = float(sim.getTime())
         sumo.simulationStep()
-        departed = sim.getDepartedIDList()
-        for vid in departed:
-            veh.subscribe(vid, self._vars)
+        ids_departed = list(sim.getDepartedIDList())
+        departed = np.fromiter(map(vehicle_index, ids_departed), dtype=np.int64)
+        if len(departed):
+            lane_pos = np.fromiter(map(veh.getLanePosition, ids_departed), dtype=float,
+                                   count=len(departed))
+            self._dist_at_depart[departed] = \
+                self.lanes.incoming_length[self._movement[departed]] - lane_pos
+            self._odometer[departed] = np.nan
+            self._inserted += len(departed)
         collisions = tuple(Collision(started, vehicle_index(c.collider),
                                      vehicle_index(c.victim), c.type, c.lane, float(c.pos))
                            for c in sim.getCollisions())
         collided = {c.collider for c in collisions} | {c.victim for c in collisions}
-        arrived = [k for k in map(vehicle_index, sim.getArrivedIDList()) if k not in collided]
-        self._controlled.difference_update(arrived)
-        self._controlled.difference_update(collided)
-
-        results = veh.getAllSubscriptionResults()
-        n = len(results)
-        lane_id, lpos_id, speed_id, fuel_id, loss_id = self._vars
-        code = self.lanes.code
-        index = np.fromiter(map(vehicle_index, results), dtype=np.int64, count=n)
-        table = np.array([(code[r[lane_id]], r[lpos_id], r[speed_id], r[fuel_id], r[loss_id])
-                          for r in results.values()], dtype=float).reshape(n, 5)
-        lane = table[:, 0].astype(np.int64)
+        # SUMO lists the vehicles it removed after a collision among the arrived ones too
+        gone = set(map(vehicle_index, sim.getArrivedIDList())) | collided
+        arrived = sorted(gone - collided)
+        self._controlled.difference_update(gone)
+        if gone:
+            self._on_network[list(gone)] = False
+            keep = self._on_network[self._index]
+            self._index = self._index[keep]
+            self._ids = [v for v, kept in zip(self._ids, keep.tolist()) if kept]
+        if len(departed):  # appended last: their rows are the snapshot's last ones
+            self._on_network[departed] = True
+            self._index = np.concatenate([self._index, departed])
+            self._ids += ids_departed
+        ids, index = self._ids, self._index
+        n = len(ids)
+        odometer = np.fromiter(map(self._get_distance, ids), dtype=float, count=n)
         movement = self._movement[index]
-        dist = self.lanes.dist_to_stop(lane, table[:, 1], movement)
+        dist = self._dist_at_depart[index] - odometer
+        speed = (odometer - self._odometer[index]) / self.scenario.step_length
+        if len(departed):  # no previous odometer: ask SUMO for their insertion speed
+            speed[n - len(departed):] = list(map(veh.getSpeed, ids_departed))
+        self._odometer[index] = odometer
+        lane = self.lanes.lane_at(movement, dist)
         xy, angle = self.lanes.position(movement, dist, self.scenario.vehicles.length)
+        fuel = np.full(n, np.nan)
+        if self.fuel_from is None:
+            fuel[:] = list(map(self._get_fuel, ids))
+        else:
+            zone = (dist <= self.fuel_from) & (dist > -self.lanes.path_length[movement])
+            read = np.flatnonzero(zone)
+            fuel[read] = [self._get_fuel(ids[j]) for j in read.tolist()]
         return Snapshot(
             time=float(sim.getTime()), index=index, is_hv=self._is_hv[index], movement=movement,
-            xy=xy, speed=table[:, 2], angle=angle, lane=lane, dist_to_stop=dist,
-            in_junction=self.lanes.kind[lane] == INTERNAL, fuel_rate=table[:, 3],
-            time_loss=table[:, 4],
-            departed=np.fromiter(map(vehicle_index, departed), dtype=np.int64),
-            arrived=np.array(arrived, dtype=np.int64), collisions=collisions,
-            pending=len(sim.getPendingVehicles()))
+            xy=xy, speed=speed, angle=angle, lane=lane, dist_to_stop=dist,
+            in_junction=self.lanes.kind[lane] == INTERNAL, fuel_rate=fuel,
+            departed=departed, arrived=np.array(arrived, dtype=np.int64),
+            collisions=collisions, pending=self._pending(started))
+
+    def _pending(self, started: float) -> int:
+        """Vehicles due by the start of this step that SUMO has not inserted: SUMO tries to
+        insert, at the start of each step, every vehicle whose departure time has come."""
+        due = np.searchsorted(self._depart_ms, round(started * 1000), side="right")
+        return int(due) - self._inserted
 
     # -- commands ---------------------------------------------------------------------------
     def apply_speeds(self, index: np.ndarray, speed: np.ndarray) -> None:

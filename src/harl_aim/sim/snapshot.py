@@ -46,9 +46,8 @@ class Snapshot:
     in_junction: np.ndarray
     """(N,) front on an internal lane of the intersection."""
     fuel_rate: np.ndarray
-    """(N,) fuel consumption over the last step [mg/s]."""
-    time_loss: np.ndarray
-    """(N,) SUMO's accumulated time loss of the trip so far [s]."""
+    """(N,) fuel consumption over the last step [mg/s]; NaN where it was not read (outside
+    the measurement window, unless the simulation reads fuel everywhere)."""
     departed: np.ndarray
     """Indices of vehicles inserted during this step."""
     arrived: np.ndarray
