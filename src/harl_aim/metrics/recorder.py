@@ -44,21 +44,23 @@ class Recorder:
         t, dt = snap.time, self.step_length
         self.depart[snap.departed] = t
         k, d = snap.index, snap.dist_to_stop
-        prev = self._prev_dist[k]
-        prev = np.where(np.isnan(prev), d, prev)  # inserted this step: no crossing yet
+        prev = self._prev_dist[k]  # a copy: fancy indexing
+        new = np.isnan(prev)
+        prev[new] = d[new]  # inserted this step: no crossing yet
         exit_line = -self.path_length[snap.movement]
-        for line, times in ((np.full(len(k), self.window_start), self.t_enter),
-                            (exit_line, self.t_exit)):
-            crossed = (prev > line) & (d <= line)
-            if crossed.any():
-                frac = (prev[crossed] - line[crossed]) / (prev[crossed] - d[crossed])
+        for line, times in ((self.window_start, self.t_enter), (exit_line, self.t_exit)):
+            crossed = np.flatnonzero((prev > line) & (d <= line))
+            if len(crossed):
+                at = line if np.isscalar(line) else line[crossed]
+                frac = (prev[crossed] - at) / (prev[crossed] - d[crossed])
                 times[k[crossed]] = t - dt + frac * dt
-        fuel_step = snap.fuel_rate * dt
-        read = ~np.isnan(fuel_step)
-        self.fuel_read_mg[k[read]] += fuel_step[read]
+        read = np.flatnonzero(~np.isnan(snap.fuel_rate))
+        kr, fuel_step = k[read], snap.fuel_rate[read] * dt
+        self.fuel_read_mg[kr] += fuel_step
         # a step counts for the window when the vehicle ends it inside the window
-        inside = (d <= self.window_start) & (d > exit_line) & ~np.isnan(self.t_enter[k])
-        self.fuel_window_mg[k[inside]] += fuel_step[inside]
+        dr = d[read]
+        inside = (dr <= self.window_start) & (dr > exit_line[read]) & ~np.isnan(self.t_enter[kr])
+        self.fuel_window_mg[kr[inside]] += fuel_step[inside]
         self._prev_dist[k] = d
         self.arrive[snap.arrived] = t
         self.pending = snap.pending
