@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-from harl_aim.config import add_arguments, from_args
+from harl_aim.config import add_arguments, from_args, override
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
 from harl_aim.scenario import ScenarioConfig, build_scenario
@@ -43,6 +44,19 @@ def _parser() -> argparse.ArgumentParser:
                                   "window_start"])
     add_arguments(ev, ScenarioConfig, SCENARIO_FLAGS)
     ev.epilog = "methods: " + ", ".join(sorted(CONTROLLERS))
+
+    cp = sub.add_parser("compare", help="every method x flow x seed on Ray, one table per flow")
+    cp.add_argument("--methods", required=True, help="comma-separated method names")
+    cp.add_argument("--flows", default="450,900,1200", help="comma-separated flows [veh/lane/h]")
+    cp.add_argument("--seeds", type=int, default=3, help="seeds 1..N per method and flow")
+    cp.add_argument("--out", type=Path, required=True, help="folder for runs and tables")
+    cp.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                    help="CPUs of the local Ray cluster (default: all)")
+    cp.add_argument("--address", help="host:port of an existing Ray cluster to join")
+    cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_arguments(cp, RunConfig, ["duration", "warmup", "step_length"])
+    add_arguments(cp, ScenarioConfig, [f for f in SCENARIO_FLAGS if f != "flow"])
+    cp.epilog = "methods: " + ", ".join(sorted(CONTROLLERS))
     return p
 
 
@@ -71,6 +85,72 @@ def _cmd_evaluate(ns: argparse.Namespace) -> None:
     print(f"per-vehicle records: {ns.out / 'vehicles.csv'}\nmetrics: {ns.out / 'metrics.json'}")
 
 
+def _list(text: str, kind: type, flag: str) -> list:
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if not items:
+        raise UsageError(f"{flag} needs at least one value (got {text!r})")
+    try:
+        return [kind(x) for x in items]
+    except ValueError:
+        raise UsageError(f"{flag} must be a comma-separated list of {kind.__name__} "
+                         f"(got {text!r})") from None
+
+
+def _cmd_compare(ns: argparse.Namespace) -> int:
+    from harl_aim import compare
+    from harl_aim.control import make_controller
+    from harl_aim.report.compare_tables import collect, write_tables
+
+    methods = _list(ns.methods, str, "--methods")
+    for m in methods:
+        make_controller(m)
+    flows = _list(ns.flows, float, "--flows")
+    if ns.seeds < 1:
+        raise UsageError(f"--seeds must be >= 1 (got {ns.seeds})")
+    if ns.workers < 1:
+        raise UsageError(f"--workers must be >= 1 (got {ns.workers})")
+    if ns.address:
+        compare.check_address(ns.address)
+    base_run = from_args(RunConfig, ns)
+    base_scenario = from_args(ScenarioConfig, ns)
+    specs = []
+    for flow in flows:
+        try:
+            scenario = override(base_scenario, flow=flow)  # range-checked like --flow
+        except UsageError as exc:
+            raise UsageError(str(exc).replace("--flow ", "--flows: each flow ", 1)) from None
+        for method in methods:
+            for seed in range(1, ns.seeds + 1):
+                specs.append(compare.RunSpec(
+                    method, flow, seed, override(base_run, method=method, seed=seed), scenario,
+                    compare.run_folder(ns.out, method, flow, seed)))
+    compare.remove_scratch(ns.out)
+    todo = [s for s in specs if not compare.is_complete(s)]
+    print(f"{len(specs)} runs: {len(specs) - len(todo)} already complete, {len(todo)} to run "
+          f"on {'Ray at ' + ns.address if ns.address else f'{ns.workers} local worker(s)'}",
+          flush=True)
+    started = time.perf_counter()
+    try:
+        results = compare.run_all(todo, ns.workers, ns.address, progress=not ns.no_progress) \
+            if todo else []
+    except KeyboardInterrupt:
+        compare.remove_scratch(ns.out)
+        done = sum(compare.is_complete(s) for s in specs)
+        print(f"harl-aim: interrupted; {done} of {len(specs)} runs are complete, "
+              "the same command continues", file=sys.stderr)
+        return 130
+    failed = [r for r in results if not r["ok"]]
+    for r in failed:
+        print(f"failed: {r['label']} (see {r['log']})", file=sys.stderr)
+    complete = [(s.method, s.flow, s.seed, s.folder) for s in specs if compare.is_complete(s)]
+    tables = write_tables(ns.out / "tables", collect(complete), ns.seeds)
+    for path in tables:
+        print("\n" + path.read_text(), end="")
+    print(f"\n{len(results)} runs in {time.perf_counter() - started:.0f} s wall; tables (md, csv, "
+          f"tex) in {ns.out / 'tables'}; per-run logs in {ns.out / 'runs'}")
+    return 1 if failed else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         ns = _parser().parse_args(argv)
@@ -78,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
             _cmd_scenario_build(ns)
         elif ns.command == "evaluate":
             _cmd_evaluate(ns)
+        elif ns.command == "compare":
+            return _cmd_compare(ns)
     except UsageError as exc:
         print(f"harl-aim: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,82 @@
+"""Tables of a comparison, one per flow, in the paper's layout (method | C | t_cross | std_t | F)
+plus throughput, time loss and backlog; each cell the mean over seeds with its 95 % CI.
+Drawn only from the saved metrics.json of each run."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+from harl_aim.io import atomic_write_text
+from harl_aim.report.stats import mean_ci
+from harl_aim.report.table import COLUMNS
+
+
+def collect(runs: list[tuple[str, float, int, Path]]) -> dict[float, dict[str, list[dict]]]:
+    """flow -> method -> the metrics of each seed, read from each run's metrics.json."""
+    out: dict[float, dict[str, list[dict]]] = {}
+    for method, flow, _seed, folder in runs:
+        metrics = json.loads((folder / "metrics.json").read_text())
+        out.setdefault(flow, {}).setdefault(method, []).append(metrics)
+    return out
+
+
+def _cells(rows: list[dict]) -> list[tuple[float, float]]:
+    return [mean_ci([r[attr] for r in rows]) for _, attr, _ in COLUMNS]
+
+
+def _fmt(mean: float, half: float, fmt: str, pm: str) -> str:
+    f = fmt.replace(":d", ":.0f")
+    text = f.format(mean) if mean == mean else "n/a"
+    return text if half != half else f"{text}{pm}{f.format(half)}"
+
+
+def markdown(flow: float, by_method: dict[str, list[dict]], n_seeds: int) -> str:
+    header = ["method", *(name for name, _, _ in COLUMNS)]
+    lines = [f"Flow {flow:g} veh/lane/h, mean ± 95 % CI over {n_seeds} seeds", "",
+             "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    for method, rows in by_method.items():
+        cells = [_fmt(m, h, fmt, " ± ") for (m, h), (_, _, fmt) in zip(_cells(rows), COLUMNS)]
+        lines.append("| " + " | ".join([method, *cells]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def csv_text(flow: float, by_method: dict[str, list[dict]]) -> str:
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["flow_veh_per_lane_h", "method", "seeds",
+                *(x for _, attr, _ in COLUMNS for x in (attr, f"{attr}_ci95"))])
+    for method, rows in by_method.items():
+        w.writerow([f"{flow:g}", method, len(rows),
+                    *(f"{v:.6g}" for pair in _cells(rows) for v in pair)])
+    return out.getvalue()
+
+
+def latex(flow: float, by_method: dict[str, list[dict]], n_seeds: int) -> str:
+    names = {"C [1/h]": "$C$ [1/h]", "t_cross [s]": "$t_{cross}$ [s]",
+             "std_t [s]": "$std_t$ [s]", "F [ml/veh]": "$F$ [ml/veh]"}
+    head = " & ".join(["Method", *(names.get(n, n) for n, _, _ in COLUMNS)])
+    body = []
+    for method, rows in by_method.items():
+        cells = [_fmt(m, h, fmt, r" $\pm$ ") for (m, h), (_, _, fmt) in zip(_cells(rows), COLUMNS)]
+        body.append(" & ".join([method.replace("_", r"\_"), *cells]) + r" \\")
+    return "\n".join([
+        r"\begin{table}[h]", r"\centering",
+        rf"\caption{{Flow {flow:g} veh/lane/h, mean $\pm$ 95\,\% CI over {n_seeds} seeds}}",
+        r"\begin{tabular}{l" + "c" * len(COLUMNS) + "}", r"\toprule", head + r" \\",
+        r"\midrule", *body, r"\bottomrule", r"\end{tabular}", r"\end{table}", ""])
+
+
+def write_tables(folder: Path, results: dict[float, dict[str, list[dict]]],
+                 n_seeds: int) -> list[Path]:
+    """Write flow<F>.md/.csv/.tex for every flow into `folder`; returns the Markdown paths."""
+    written = []
+    for flow, by_method in sorted(results.items()):
+        stem = folder / f"flow{flow:g}"
+        atomic_write_text(stem.with_suffix(".md"), markdown(flow, by_method, n_seeds))
+        atomic_write_text(stem.with_suffix(".csv"), csv_text(flow, by_method))
+        atomic_write_text(stem.with_suffix(".tex"), latex(flow, by_method, n_seeds))
+        written.append(stem.with_suffix(".md"))
+    return written

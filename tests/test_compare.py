@@ -1,0 +1,86 @@
+"""`harl-aim compare`: bad input, a small grid on Ray, restart, interruption, tables."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from harl_aim.report.stats import mean_ci
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def compare(*args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harl_aim.cli", "compare", "--no-progress",
+                           *args], capture_output=True, text=True, cwd=ROOT, timeout=600, **kw)
+
+
+@pytest.mark.parametrize(("args", "says"), [
+    (["--methods", "fixed-time,nope"], "unknown method 'nope'"),
+    (["--methods", "fixed-time", "--flows", ","], "--flows needs at least one value"),
+    (["--methods", "fixed-time", "--flows", "450,-3"], "--flows: each flow must be in (0, 3600]"),
+    (["--methods", "fixed-time", "--seeds", "0"], "--seeds must be >= 1 (got 0)"),
+    (["--methods", "fixed-time", "--address", "127.0.0.1:9"], "cannot reach a Ray cluster"),
+])
+def test_bad_input_one_line_exit_2(tmp_path, args, says):
+    proc = compare("--out", str(tmp_path / "out"), *args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_mean_ci_against_hand_computation():
+    mean, half = mean_ci([1.0, 2.0, 3.0])
+    assert mean == 2.0
+    assert half == pytest.approx(4.303 * 1.0 / 3 ** 0.5)  # t(0.975, 2) x s / sqrt(n)
+    assert mean_ci([5.0])[1] != mean_ci([5.0])[1]  # NaN: no interval from one seed
+
+
+@pytest.mark.sumo
+def test_grid_runs_tables_and_restart(tmp_path):
+    args = ["--methods", "fixed-time,lqf", "--flows", "300,600", "--seeds", "2",
+            "--duration", "60", "--warmup", "30", "--out", str(tmp_path), "--workers", "2"]
+    first = compare(*args)
+    assert first.returncode == 0, first.stderr
+    assert "8 runs: 0 already complete, 8 to run" in first.stdout
+    for flow in ("300", "600"):
+        md = (tmp_path / "tables" / f"flow{flow}.md").read_text()
+        assert "| fixed-time |" in md and "| lqf |" in md and " ± " in md
+        assert (tmp_path / "tables" / f"flow{flow}.tex").read_text().count(r"\\") >= 3
+        rows = (tmp_path / "tables" / f"flow{flow}.csv").read_text().splitlines()
+        assert len(rows) == 3 and rows[0].startswith("flow_veh_per_lane_h,method,seeds")
+    metrics = tmp_path / "runs" / "lqf" / "flow300" / "seed2" / "metrics.json"
+    assert json.loads(metrics.read_text())["method"] == "lqf"
+    stamp = metrics.stat().st_mtime_ns
+    again = compare(*args)
+    assert again.returncode == 0 and "8 already complete, 0 to run" in again.stdout
+    assert metrics.stat().st_mtime_ns == stamp
+    # a run whose results were damaged is run again, and only that one
+    metrics.write_text("{broken")
+    third = compare(*args)
+    assert "7 already complete, 1 to run" in third.stdout
+    assert json.loads(metrics.read_text())["method"] == "lqf"
+
+
+@pytest.mark.sumo
+def test_ctrl_c_leaves_no_half_written_results(tmp_path):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harl_aim.cli", "compare", "--no-progress", "--methods",
+         "fixed-time", "--flows", "900", "--seeds", "2", "--duration", "3600",
+         "--out", str(tmp_path), "--workers", "2"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    time.sleep(15)  # Ray is up and both runs are simulating
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "interrupted; 0 of 2 runs are complete" in err
+    leftovers = [p for p in tmp_path.rglob("*") if p.is_file()]
+    assert leftovers == [], leftovers
+    assert not (tmp_path / "tables").exists()
