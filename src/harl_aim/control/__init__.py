@@ -1,6 +1,14 @@
 """Every controller behind one interface, looked up by name (`make_controller`)."""
 
-from harl_aim.control import fixed_time, lqf, no_control, sumo_priority  # noqa: F401  (registers)
+from harl_aim.control import (  # noqa: F401  (each module registers its controller)
+    fcfs_vtl,
+    fcfs_vtl_platoon,
+    fixed_time,
+    lqf,
+    no_control,
+    reservation,
+    sumo_priority,
+)
 from harl_aim.control.base import (
     CONTROLLERS,
     Command,

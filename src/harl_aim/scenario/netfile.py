@@ -23,6 +23,8 @@ class Lane:
     """Length in SUMO's lane-position units [m]."""
     shape: np.ndarray
     """Polyline, shape (n, 2) [m]."""
+    speed: float
+    """Speed limit [m/s]."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +107,8 @@ def read_net(path: str | Path) -> NetFile:
             internal_edges.add(edge.get("id"))
         for lane in edge.iter("lane"):
             lanes[lane.get("id")] = Lane(lane.get("id"), edge.get("id"),
-                                         float(lane.get("length")), _shape(lane.get("shape")))
+                                         float(lane.get("length")), _shape(lane.get("shape")),
+                                         float(lane.get("speed")))
 
     junctions = [j for j in root.iter("junction")
                  if j.get("type") not in ("internal", "dead_end") and j.get("intLanes")]

@@ -1,0 +1,109 @@
+"""Reservation AIM (fcfs-vtl, fcfs-vtl-platoon, reservation): rules without SUMO, then
+behaviour in SUMO."""
+
+import numpy as np
+import pytest
+
+from harl_aim.control import make_controller
+from harl_aim.control.aim import ConflictSchedule, travel_time
+from harl_aim.control.fcfs_vtl_platoon import MAX_PLATOON
+from harl_aim.evaluate import RunConfig, control_step
+from harl_aim.metrics import Recorder
+from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.scenario.demand import Demand
+from harl_aim.sim.simulation import Simulation
+from harl_aim.sim.snapshot import Snapshot
+
+
+def test_travel_time_closed_forms():
+    # from rest at 2.5 m/s^2 to 15 m/s: 45 m in 6 s, then cruising
+    np.testing.assert_allclose(travel_time([0.0, 5.0, 45.0, 75.0], 0.0, 15.0, 2.5, 3.0),
+                               [0.0, 2.0, 6.0, 8.0])
+    # already cruising
+    np.testing.assert_allclose(travel_time([30.0], 15.0, 15.0, 2.5, 3.0), [2.0])
+    # slowing from 15 to 9 m/s at 3 m/s^2 takes 2 s over 24 m
+    np.testing.assert_allclose(travel_time([24.0, 33.0], 15.0, 9.0, 2.5, 3.0), [2.0, 3.0])
+
+
+def test_schedule_conflict_check_and_pruning():
+    sched = ConflictSchedule(3)
+    sched.reserve(7, np.array([0, 2]), np.array([10.0, 11.0]), np.array([12.0, 13.0]))
+    assert not sched.is_free(np.array([0]), np.array([11.9]), np.array([14.0]))  # overlaps
+    assert sched.is_free(np.array([0]), np.array([12.0]), np.array([14.0]))  # touches only
+    assert sched.is_free(np.array([1]), np.array([10.0]), np.array([13.0]))  # other point
+    assert not sched.is_free(np.array([1, 2]), np.array([0.0, 12.5]), np.array([1.0, 12.6]))
+    sched.prune(12.5)
+    assert sched.is_free(np.array([0]), np.array([0.0]), np.array([100.0]))
+    assert not sched.is_free(np.array([2]), np.array([0.0]), np.array([100.0]))
+
+
+def _run(tmp_path, method, demand=None, flow=600.0, hv_share=0.8, duration=240.0, seed=2):
+    run = RunConfig(duration=duration, warmup=0.0)
+    sc = build_scenario(ScenarioConfig(flow=flow, hv_share=hv_share), tmp_path,
+                        end_time=run.end_time, seed=seed, demand=demand)
+    ctrl = make_controller(method)
+    rec = Recorder(len(sc.demand), sc.net.path_lengths, run.step_length)
+    entered = np.full(len(sc.demand), np.nan)
+    with Simulation(sc, signalized=ctrl.signalized) as sim:
+        ctrl.reset(sc, sim.signal_links)
+        for _ in range(round(run.end_time / run.step_length)):
+            snap = control_step(sim, ctrl, rec)
+            inside = snap.index[snap.dist_to_stop < 0]
+            entered[inside] = np.fmin(entered[inside], snap.time)
+    return sc, ctrl, rec, entered
+
+
+def _snap(t, index, movement, dist, speed):
+    n = len(index)
+    z = np.zeros(n)
+    return Snapshot(t, np.array(index), np.zeros(n, bool), np.array(movement), np.zeros((n, 2)),
+                    np.array(speed, float), z, np.zeros(n, np.int64), np.array(dist, float),
+                    np.zeros(n, bool), z, np.zeros(0, np.int64), np.zeros(0, np.int64), (), 0)
+
+
+@pytest.mark.parametrize(("method", "later_granted"), [("fcfs-vtl", False),
+                                                        ("reservation", True)])
+def test_strict_fcfs_holds_a_later_conflicting_request(tmp_path, method, later_granted):
+    """CAV 0 (south, straight) asked first but its conflict points are taken; CAV 1 (east,
+    straight, crossing it) asks later and would fit. FCFS makes it wait; Dresner-Stone not."""
+    demand = Demand(depart=np.array([0.0, 0.0]), movement=np.array([1, 5]),
+                    is_hv=np.array([False, False]))
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)
+    ctrl = make_controller(method)
+    ctrl.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
+    # take the conflict points of movement 1 that movement 5 does not pass
+    points = np.setdiff1d(sc.conflicts.of_movement(1)[0], sc.conflicts.of_movement(5)[0])
+    ctrl.schedule.reserve(99, points, np.zeros(len(points)), np.full(len(points), 100.0))
+    ctrl.act(_snap(1.0, [0], [1], [50.0], [15.0]))  # vehicle 0 asks first, is refused
+    assert np.isnan(ctrl.granted_at[0])
+    ctrl.act(_snap(1.1, [0, 1], [1, 5], [48.5, 50.0], [15.0, 15.0]))
+    assert np.isnan(ctrl.granted_at[0])
+    assert (not np.isnan(ctrl.granted_at[1])) == later_granted
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("method", ["fcfs-vtl", "fcfs-vtl-platoon", "reservation"])
+def test_no_vehicle_enters_without_a_grant_and_none_collides(tmp_path, method):
+    _, ctrl, rec, entered = _run(tmp_path, method, hv_share=0.5)
+    went_in = ~np.isnan(entered)
+    assert went_in.sum() > 50
+    assert np.all(ctrl.granted_at[went_in] <= entered[went_in])
+    assert rec.collisions == []
+    assert ctrl.group_size.max() <= 8
+
+
+@pytest.mark.sumo
+def test_platoons_form_and_never_exceed_eight(tmp_path):
+    _, ctrl, _, _ = _run(tmp_path, "fcfs-vtl-platoon", flow=1200.0, hv_share=0.5)
+    assert ctrl.group_size.max() > 1  # platoons did form
+    assert ctrl.group_size.max() <= MAX_PLATOON
+
+
+@pytest.mark.sumo
+def test_lone_cav_under_reservation_crosses_near_free_flow(tmp_path):
+    movement = 1  # straight
+    demand = Demand(depart=np.array([1.0]), movement=np.array([movement]),
+                    is_hv=np.array([False]))
+    sc, _, rec, _ = _run(tmp_path, "reservation", demand=demand, duration=60.0)
+    free_flow = (30.0 + sc.net.movements[movement].path_length) / 15.0
+    assert rec.t_exit[0] - rec.t_enter[0] == pytest.approx(free_flow, abs=0.2)
