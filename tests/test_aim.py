@@ -107,3 +107,23 @@ def test_lone_cav_under_reservation_crosses_near_free_flow(tmp_path):
     sc, _, rec, _ = _run(tmp_path, "reservation", demand=demand, duration=60.0)
     free_flow = (30.0 + sc.net.movements[movement].path_length) / 15.0
     assert rec.t_exit[0] - rec.t_enter[0] == pytest.approx(free_flow, abs=0.2)
+
+
+def test_platoon_forming_without_sumo(tmp_path):
+    """Ten CAVs queued 7 m apart in one lane, then one far behind: the platoon takes the
+    first eight (the cap), and a follower after a long gap never joins."""
+    n = 11
+    demand = Demand(depart=np.zeros(n), movement=np.full(n, 1), is_hv=np.zeros(n, bool))
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)
+    ctrl = make_controller("fcfs-vtl-platoon")
+    ctrl.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
+    dist = [1.0 + 7.0 * i for i in range(10)] + [200.0]
+    snap = _snap(1.0, list(range(n)), [1] * n, dist, [0.0] * n)
+    lane = ctrl.lane_of_movement[snap.movement]
+    order = np.lexsort((snap.dist_to_stop, lane))
+    group = ctrl._group(0, snap, lane, order, np.zeros(n, bool))
+    assert group == list(range(8))
+    short = _snap(1.0, [0, 1, 10], [1, 1, 1], [1.0, 8.0, 200.0], [0.0] * 3)
+    lane = ctrl.lane_of_movement[short.movement]
+    order = np.lexsort((short.dist_to_stop, lane))
+    assert ctrl._group(0, short, lane, order, np.zeros(3, bool)) == [0, 1]

@@ -59,16 +59,13 @@ def travel_time(s: np.ndarray, v0: float, v_cruise: float, accel: float,
     """Time [s] to travel distances `s` [m] starting at v0, changing speed at `accel` (or
     `decel` when slowing) to `v_cruise`, then keeping it."""
     s = np.maximum(np.asarray(s, dtype=float), 0.0)
-    rate = accel if v_cruise >= v0 else -decel
-    t1 = (v_cruise - v0) / rate if rate else 0.0
-    s1 = (v_cruise ** 2 - v0 ** 2) / (2 * rate) if rate else 0.0
-    during = s <= s1
-    with np.errstate(invalid="ignore"):
-        t_during = np.where(
-            np.abs(rate) > 0, (-v0 + np.sqrt(np.maximum(v0 ** 2 + 2 * rate * s, 0.0))) / rate
-            if rate else s / max(v0, 1e-9), 0.0)
-    t_after = t1 + (s - s1) / max(v_cruise, 1e-9)
-    return np.where(during, t_during, t_after)
+    if abs(v_cruise - v0) < 1e-9:
+        return s / max(v0, 1e-9)
+    rate = accel if v_cruise > v0 else -decel
+    t1 = (v_cruise - v0) / rate
+    s1 = (v_cruise ** 2 - v0 ** 2) / (2 * rate)
+    t_during = (-v0 + np.sqrt(np.maximum(v0 ** 2 + 2 * rate * s, 0.0))) / rate
+    return np.where(s <= s1, t_during, t1 + (s - s1) / max(v_cruise, 1e-9))
 
 
 class ConflictSchedule:
@@ -153,7 +150,6 @@ class AIMController(Controller):
         self._next_ask = np.zeros(n)
         self._done = np.zeros(n, dtype=bool)
         self._sent: str | None = None
-        self._link_movement = signal_links
 
     # -- trajectories -------------------------------------------------------------------------
     def request(self, k: int, movement: int, dist: float, speed: float, now: float,
@@ -286,7 +282,7 @@ class AIMController(Controller):
         hv_go = demand.is_hv[k] & granted & (d > 0)
         green = np.zeros(len(self.path_length), dtype=bool)
         green[m[hv_go]] = True
-        state = "".join("G" if green[mv] else "r" for mv in self._link_movement)
+        state = "".join("G" if green[mv] else "r" for mv in self.signal_links)
         signal = None if state == self._sent else state
         self._sent = state
         return Command(vehicles=k[drive], speeds=speeds, release=release, signal=signal)
