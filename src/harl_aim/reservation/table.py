@@ -1,0 +1,143 @@
+"""HARL's expected reservation table M over (conflict point, future time slot), for every
+vehicle on the network, CAVs and HVs alike (Algorithm 1 of the paper), in array operations.
+
+Each vehicle expects to occupy each conflict point ahead of it from d/v to (d + l)/v, with d the
+distance of its front to the point, v its speed and l its length, in slots of `slot_length`
+over a horizon of `horizon` slots. Vehicles are assigned closest-first by their distance to the
+last conflict point of their path; a vehicle *clashes* when a slot it asks for is already held
+by a vehicle assigned before it, and that vehicle *is clashed*. Both join the set Lc.
+
+Where the paper is vague (docs/design.md, "Reservation table"):
+- an interval is kept when it overlaps the horizon at all (the paper's test, start or end
+  inside the horizon, would drop a stopped vehicle standing on a point, which holds it for the
+  whole horizon);
+- speeds below `stopped_speed` count as `stopped_speed`, so d/v never divides by zero and a
+  stopped vehicle's intervals start far in the future unless it stands on the point;
+- slots are [floor(start / slot), floor(end / slot)], both ends included.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from harl_aim.config import check_fields, param
+from harl_aim.scenario.conflicts import ConflictPoints
+
+#: Status of a vehicle after the table is built from a snapshot.
+ASSIGNED, HOLD, UNASSIGNED = 0, 1, 2
+"""ASSIGNED: no clash. HOLD: clashes but was assigned at the previous step, so it keeps that
+assignment (its RL action is not applied; it holds its speed). UNASSIGNED: clashes and was not
+assigned before ("conflicted and unassigned" until the next step)."""
+
+
+@dataclass(frozen=True)
+class ReservationConfig:
+    slot_length: float = param(0.1, "length of one time slot of the table", "s", gt=0)
+    horizon: int = param(100, "number of future slots T_r", "slots", ge=1)
+    stopped_speed: float = param(0.1, "speeds below this count as this (no division by 0)",
+                                 "m/s", gt=0)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class ReservationTable:
+    """The table built from one snapshot; row i of every per-vehicle array is vehicle i."""
+
+    occupied: np.ndarray
+    """(N_q, T_r) the paper's M: 1 where some vehicle expects to be."""
+    holder: np.ndarray
+    """(N_q, T_r) vehicle row of the first-assigned vehicle in each slot, -1 if free."""
+    rank: np.ndarray
+    """(N,) assignment order: 0 is assigned first (closest to its last conflict point)."""
+    clash: np.ndarray
+    """(N,) asks for a slot already held by an earlier-assigned vehicle."""
+    clashed: np.ndarray
+    """(N,) holds a slot that a later-assigned vehicle asks for."""
+    status: np.ndarray
+    """(N,) ASSIGNED, HOLD or UNASSIGNED."""
+
+    @property
+    def in_conflict(self) -> np.ndarray:
+        """(N,) membership of the set Lc."""
+        return self.clash | self.clashed
+
+
+class _Paths:
+    """Flat arrays of every movement's conflict points in path order (built once per net)."""
+
+    def __init__(self, conflicts: ConflictPoints) -> None:
+        per = [conflicts.of_movement(m) for m in range(conflicts.distance.shape[0])]
+        self.count = np.array([len(p) for p, _ in per])
+        self.first = np.concatenate([[0], np.cumsum(self.count)])
+        self.point = np.concatenate([p for p, _ in per]).astype(np.int64)
+        self.at = np.concatenate([d for _, d in per])
+        self.last = np.array([d[-1] if len(d) else 0.0 for _, d in per])
+        self.n_points = conflicts.count
+
+
+class ReservationBuilder:
+    """Builds the table of one junction from snapshots; the path arrays are made once."""
+
+    def __init__(self, conflicts: ConflictPoints, cfg: ReservationConfig | None = None) -> None:
+        self.paths = _Paths(conflicts)
+        self.cfg = cfg or ReservationConfig()
+
+    def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
+              length: float | np.ndarray,
+              assigned_before: np.ndarray | None = None) -> ReservationTable:
+        """M, Lc and the statuses for the vehicles of one snapshot; `assigned_before` (N,)
+        says which vehicles were assigned at the previous step."""
+        return _build(self.paths, self.cfg, movement, dist_to_stop, speed, length,
+                      assigned_before)
+
+
+def _build(paths: _Paths, cfg: ReservationConfig, movement: np.ndarray,
+           dist_to_stop: np.ndarray, speed: np.ndarray, length: float | np.ndarray,
+           assigned_before: np.ndarray | None) -> ReservationTable:
+    n, horizon = len(movement), cfg.horizon
+    length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
+    rank = np.empty(n, dtype=np.int64)
+    rank[np.argsort(dist_to_stop + paths.last[movement], kind="stable")] = np.arange(n)
+
+    # one interval per (vehicle, conflict point on its path)
+    counts = paths.count[movement]
+    vehicle = np.repeat(np.arange(n), counts)
+    within = np.arange(len(vehicle)) - np.repeat(np.cumsum(counts) - counts, counts)
+    flat = paths.first[movement[vehicle]] + within
+    point = paths.point[flat]
+    d = dist_to_stop[vehicle] + paths.at[flat]  # front to point [m]; negative once past it
+    v = np.maximum(speed[vehicle], cfg.stopped_speed)
+    start = np.floor(d / v / cfg.slot_length)
+    end = np.floor((d + length[vehicle]) / v / cfg.slot_length)
+    keep = (d + length[vehicle] > 0) & (end >= 0) & (start <= horizon - 1)
+    vehicle, point = vehicle[keep], point[keep]
+    start = np.clip(start[keep], 0, horizon - 1).astype(np.int64)
+    end = np.clip(end[keep], 0, horizon - 1).astype(np.int64)
+
+    # expand intervals to cells (point, slot)
+    cells = end - start + 1
+    interval = np.repeat(np.arange(len(start)), cells)
+    slot = start[interval] + np.arange(cells.sum()) - np.repeat(np.cumsum(cells) - cells, cells)
+    cell = point[interval] * horizon + slot
+    cell_rank = rank[vehicle[interval]]
+    first = np.full(paths.n_points * horizon, n, dtype=np.int64)
+    last = np.full(paths.n_points * horizon, -1, dtype=np.int64)
+    np.minimum.at(first, cell, cell_rank)
+    np.maximum.at(last, cell, cell_rank)
+    cell_vehicle = vehicle[interval]
+    # clash: someone assigned earlier holds one of my cells; clashed: someone assigned later
+    # asks for one of them (Algorithm 1 writes every request into M, clashing or not)
+    clash = np.bincount(cell_vehicle, weights=first[cell] < cell_rank, minlength=n) > 0
+    clashed = np.bincount(cell_vehicle, weights=last[cell] > cell_rank, minlength=n) > 0
+
+    by_rank = np.empty(n + 1, dtype=np.int64)
+    by_rank[rank] = np.arange(n)
+    by_rank[n] = -1
+    holder = by_rank[first].reshape(paths.n_points, horizon)
+    before = np.zeros(n, dtype=bool) if assigned_before is None else assigned_before
+    status = np.where(~clash, ASSIGNED, np.where(before, HOLD, UNASSIGNED))
+    return ReservationTable(holder >= 0, holder, rank, clash, clashed, status)

@@ -1,0 +1,105 @@
+"""Algorithm 1 (the expected reservation table) on hand-made cases, then its invariants."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from harl_aim.reservation import (
+    ASSIGNED,
+    HOLD,
+    UNASSIGNED,
+    ReservationBuilder,
+    ReservationConfig,
+)
+from harl_aim.scenario.conflicts import CROSSING, ConflictPoints
+
+CFG = ReservationConfig(slot_length=0.1, horizon=100, stopped_speed=0.1)
+
+
+def build_table(conflicts, movement, dist, speed, length, cfg, assigned_before=None):
+    return ReservationBuilder(conflicts, cfg).build(movement, dist, speed, length,
+                                                    assigned_before)
+
+
+def one_point(n_movements: int = 3, at: float = 5.0) -> ConflictPoints:
+    """A single conflict point, 5 m past the stop line of every movement."""
+    return ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
+                          np.full((n_movements, 1), at))
+
+
+def test_two_vehicles_meeting_at_one_point():
+    # A: 5 m before the line, 10 m/s -> point 10 m ahead: 1.0 s to 1.5 s -> slots 10..15
+    # B: 7 m before the line, 10 m/s -> 12 m ahead: 1.2 s to 1.7 s -> slots 12..17
+    t = build_table(one_point(), np.array([0, 1]), np.array([5.0, 7.0]), np.array([10.0, 10.0]),
+                    5.0, CFG)
+    expected = np.zeros((1, 100), dtype=bool)
+    expected[0, 10:18] = True
+    np.testing.assert_array_equal(t.occupied, expected)
+    assert list(t.holder[0, 10:18]) == [0] * 6 + [1] * 2  # A first; B holds what is left
+    assert list(t.rank) == [0, 1]
+    assert list(t.clash) == [False, True] and list(t.clashed) == [True, False]
+    assert list(t.in_conflict) == [True, True]
+    assert list(t.status) == [ASSIGNED, UNASSIGNED]
+
+
+def test_chain_of_three():
+    # slots: A 10..15, B 14..19, C 18..23 -> A meets B, B meets C, A and C never meet
+    t = build_table(one_point(), np.array([0, 1, 2]), np.array([5.0, 9.0, 13.0]),
+                    np.full(3, 10.0), 5.0, CFG)
+    assert list(t.clash) == [False, True, True]
+    assert list(t.clashed) == [True, True, False]
+    assert list(t.holder[0, [10, 14, 16, 18, 22]]) == [0, 0, 1, 1, 2]
+    # B was assigned at the previous step: it keeps that assignment and holds its speed
+    held = build_table(one_point(), np.array([0, 1, 2]), np.array([5.0, 9.0, 13.0]),
+                       np.full(3, 10.0), 5.0, CFG, assigned_before=np.array([True, True, False]))
+    assert list(held.status) == [ASSIGNED, HOLD, UNASSIGNED]
+
+
+def test_stopped_vehicle_on_the_point_holds_the_whole_horizon():
+    # front 2 m past the point (d = -2 m), rear still on it, standing still
+    t = build_table(one_point(), np.array([0, 1]), np.array([-7.0, 5.0]), np.array([0.0, 10.0]),
+                    5.0, CFG)
+    assert t.occupied[0].all() and (t.holder[0] == 0).all()
+    assert list(t.clash) == [False, True]
+    # a stopped vehicle 20 m before the point expects it only beyond the horizon
+    far = build_table(one_point(), np.array([0]), np.array([15.0]), np.array([0.0]), 5.0, CFG)
+    assert not far.occupied.any() and not far.in_conflict.any()
+
+
+def test_horizon_clipping():
+    # 9.5 s away at 10 m/s: slots 95..100, clipped to 95..99; 12 s away: outside, dropped
+    t = build_table(one_point(), np.array([0, 1]), np.array([90.0, 115.0]),
+                    np.array([10.0, 10.0]), 5.0, CFG)
+    assert list(np.flatnonzero(t.occupied[0])) == [95, 96, 97, 98, 99]
+    assert (t.holder[0, 95:] == 0).all() and not t.clash.any()
+    # a vehicle already past the point (rear too) occupies nothing
+    past = build_table(one_point(), np.array([0]), np.array([-11.0]), np.array([10.0]), 5.0, CFG)
+    assert not past.occupied.any()
+
+
+vehicles = st.lists(st.tuples(st.integers(0, 15), st.floats(-30.0, 250.0),
+                              st.floats(0.0, 15.0)), min_size=1, max_size=40)
+
+
+@settings(max_examples=60, deadline=None)
+@given(vehicles)
+def test_invariants_on_the_default_junction(default_scenario, vs):
+    movement = np.array([m for m, _, _ in vs])
+    dist = np.array([d for _, d, _ in vs])
+    speed = np.array([v for _, _, v in vs])
+    cp = default_scenario.conflicts
+    t = build_table(cp, movement, dist, speed, 5.0, CFG)
+    # assignment order is by distance to the last conflict point of the path
+    last = np.array([cp.of_movement(m)[1][-1] for m in movement]) + dist
+    assert np.all(np.diff(last[np.argsort(t.rank)]) >= 0)
+    # an assigned vehicle never shares a slot with another assigned vehicle: every slot it
+    # expects is held by itself (it was first) -- so no two assigned vehicles meet
+    assigned = np.flatnonzero(t.status == ASSIGNED)
+    again = build_table(cp, movement[assigned], dist[assigned], speed[assigned], 5.0, CFG)
+    assert not again.clash.any()
+    # the table is rebuilt identically from the same snapshot
+    same = build_table(cp, movement, dist, speed, 5.0, CFG)
+    for field in ("occupied", "holder", "rank", "clash", "clashed", "status"):
+        np.testing.assert_array_equal(getattr(t, field), getattr(same, field))
+    # every clash has a partner: Lc never holds a vehicle alone
+    assert t.clash.sum() == 0 or t.clashed.sum() >= 1
