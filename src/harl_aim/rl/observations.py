@@ -1,0 +1,171 @@
+"""The observations of HARL's four agents, built for many CAVs at once from one snapshot and
+its reservation table (the paper's section "Hierarchical adversarial mechanism").
+
+    s1 = [x, G]       s2 = [x, G, a1]       s3 = [x, R]       s4 = [x, R', a3]
+
+- x  (N_c, 6): the ego's features, in the one-hot row of its connection (zeros elsewhere);
+- G  (N_c, 9, 6): per connection, the nine vehicles nearest the junction (ego excluded);
+- R, R' (L_r, L_r, 3): ego-centred occupancy grids, channels straight / left-turning / in
+  conflict with ego, each cell 0 or the occupant's speed (at least STOPPED_MARK).
+
+Vehicle features, all in [0, 1] or [-1, 1]: x and y relative to the junction centre over
+`position_scale` (clipped to [-1, 1]), speed over `max_speed` ([0, 1]), heading in degrees over
+360 ([0, 1)), is-left-turn (0/1), in-conflict (0/1). The upper actions a1, a3 are appended by
+the environment. The choices behind each are in docs/design.md ("Observations").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from harl_aim.config import check_fields, param
+from harl_aim.reservation.table import ReservationTable
+from harl_aim.scenario.build import Scenario
+from harl_aim.sim.snapshot import Snapshot
+
+N_FEATURES = 6
+N_NEAREST = 9
+#: Value of a grid cell holding a stopped vehicle: the paper's "speed of the occupant" would be
+#: 0, the same as an empty cell, and a vehicle standing in the junction must not be invisible.
+STOPPED_MARK = 0.05
+
+
+@dataclass(frozen=True)
+class ObservationConfig:
+    grid_size: int = param(15, "side L_r of the occupancy grids R and R'", "cells", ge=1)
+    cell: float = param(2.0, "cell side of R (agent 3)", "m", gt=0)
+    cell_fine: float = param(1.0, "cell side of R' (agent 4): half the field, twice as fine",
+                             "m", gt=0)
+    position_scale: float = param(300.0, "x, y are divided by this distance from the centre",
+                                  "m", gt=0)
+    max_speed: float = param(15.0, "speeds are divided by this", "m/s", gt=0)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class Observations:
+    """Arrays for the egos given, row e of each is ego e."""
+
+    x: np.ndarray
+    """(E, N_c, 6)"""
+    G: np.ndarray
+    """(E, N_c, 9, 6)"""
+    R: np.ndarray
+    """(E, L_r, L_r, 3)"""
+    R_fine: np.ndarray
+    """(E, L_r, L_r, 3): the paper's R'."""
+
+    def flat(self, agent: int, upper_action: np.ndarray | None = None) -> np.ndarray:
+        """State vectors s_1..s_4 (E, dim), flattened and concatenated as in the paper."""
+        e = len(self.x)
+        parts = {1: (self.x, self.G), 2: (self.x, self.G), 3: (self.x, self.R),
+                 4: (self.x, self.R_fine)}[agent]
+        out = [p.reshape(e, -1) for p in parts]
+        if agent in (2, 4):
+            if upper_action is None:
+                raise ValueError(f"agent {agent} sees the upper agent's action")
+            out.append(np.asarray(upper_action, dtype=float).reshape(e, 1))
+        return np.concatenate(out, axis=1)
+
+
+class ObservationBuilder:
+    def __init__(self, scenario: Scenario, cfg: ObservationConfig | None = None) -> None:
+        self.cfg = cfg or ObservationConfig()
+        net = scenario.net
+        self.n_connections = len(net.movements)
+        self.center = net.center
+        self.is_left = np.array([m.is_left for m in net.movements], dtype=float)
+        self.path_length = net.path_lengths
+        self.conflicting = np.zeros((self.n_connections,) * 2, dtype=bool)
+        for a, b in scenario.conflicts.movements:
+            self.conflicting[a, b] = self.conflicting[b, a] = True
+
+    def features(self, snap: Snapshot, in_conflict: np.ndarray) -> np.ndarray:
+        """(N, 6) features of every vehicle of the snapshot."""
+        cfg = self.cfg
+        rel = np.clip((snap.xy - self.center) / cfg.position_scale, -1.0, 1.0)
+        return np.column_stack([
+            rel, np.clip(snap.speed / cfg.max_speed, 0.0, 1.0), (snap.angle % 360.0) / 360.0,
+            self.is_left[snap.movement], in_conflict.astype(float)])
+
+    def observe(self, snap: Snapshot, table: ReservationTable,
+                egos: np.ndarray) -> Observations:
+        """Observations of the vehicles at snapshot rows `egos` (typically every CAV)."""
+        cfg, n_c = self.cfg, self.n_connections
+        egos = np.asarray(egos, dtype=np.int64)
+        n_e = len(egos)
+        lc = table.in_conflict
+        feats = self.features(snap, lc)
+        m = snap.movement
+
+        x = np.zeros((n_e, n_c, N_FEATURES))
+        x[np.arange(n_e), m[egos]] = feats[egos]
+
+        # per connection, the ten vehicles nearest the junction (nine plus the ego's place):
+        # not yet out of the junction, smallest distance to the stop line first
+        on_way = snap.dist_to_stop > -self.path_length[m]
+        rows = np.flatnonzero(on_way)
+        rows = rows[np.lexsort((snap.dist_to_stop[rows], m[rows]))]
+        nearest = np.full((n_c, N_NEAREST + 1), -1, dtype=np.int64)
+        conn = m[rows]
+        place = np.arange(len(rows)) - np.searchsorted(conn, conn, side="left")
+        keep = place <= N_NEAREST
+        nearest[conn[keep], place[keep]] = rows[keep]
+
+        # each ego sees its own connection's list without itself
+        lists = np.broadcast_to(nearest, (n_e, n_c, N_NEAREST + 1)).copy()
+        own = lists[np.arange(n_e), m[egos]]
+        is_self = own == egos[:, None]
+        lists[np.arange(n_e), m[egos]] = _drop(own, is_self)
+        lists = lists[:, :, :N_NEAREST]
+        present = lists >= 0
+        G = np.where(present[..., None], feats[np.maximum(lists, 0)], 0.0)
+        # in conflict with ego: movements cross or merge, and both are in the set Lc
+        with_ego = (self.conflicting[m[egos][:, None, None], m[np.maximum(lists, 0)]]
+                    & lc[np.maximum(lists, 0)] & lc[egos][:, None, None] & present)
+        G[..., 5] = with_ego
+
+        R = self._grid(snap, feats, egos, lc, cfg.cell)
+        R_fine = self._grid(snap, feats, egos, lc, cfg.cell_fine)
+        return Observations(x, G, R, R_fine)
+
+    def _grid(self, snap: Snapshot, feats: np.ndarray, egos: np.ndarray, lc: np.ndarray,
+              cell: float) -> np.ndarray:
+        """Ego-centred grids: forward is up; every other vehicle's front marks its cell."""
+        side = self.cfg.grid_size
+        n_e, n = len(egos), len(snap.index)
+        grid = np.zeros((n_e, side, side, 3))
+        if n_e == 0 or n < 2:
+            return grid
+        heading = np.radians(snap.angle[egos])  # clockwise from north
+        d = snap.xy[None, :, :] - snap.xy[egos][:, None, :]  # (E, N, 2)
+        # into ego coordinates: forward (along heading) and right
+        fwd = d[..., 0] * np.sin(heading)[:, None] + d[..., 1] * np.cos(heading)[:, None]
+        right = d[..., 0] * np.cos(heading)[:, None] - d[..., 1] * np.sin(heading)[:, None]
+        row = np.floor(side / 2 - fwd / cell).astype(np.int64)
+        col = np.floor(side / 2 + right / cell).astype(np.int64)
+        other = np.arange(n)[None, :] != egos[:, None]
+        inside = other & (row >= 0) & (row < side) & (col >= 0) & (col < side)
+        e_idx, v_idx = np.nonzero(inside)
+        speed = np.maximum(feats[v_idx, 2], STOPPED_MARK)
+        left = self.is_left[snap.movement[v_idx]] > 0
+        conflict = (self.conflicting[snap.movement[egos[e_idx]], snap.movement[v_idx]]
+                    & lc[v_idx] & lc[egos[e_idx]])
+        r, c = row[e_idx, v_idx], col[e_idx, v_idx]
+        np.maximum.at(grid, (e_idx[~left], r[~left], c[~left], 0), speed[~left])
+        np.maximum.at(grid, (e_idx[left], r[left], c[left], 1), speed[left])
+        np.maximum.at(grid, (e_idx[conflict], r[conflict], c[conflict], 2), speed[conflict])
+        return grid
+
+
+def _drop(rows: np.ndarray, drop: np.ndarray) -> np.ndarray:
+    """Each row of `rows` without the marked entries, shifted left and padded with -1."""
+    keep = ~drop
+    order = np.argsort(~keep, axis=1, kind="stable")
+    out = np.take_along_axis(rows, order, axis=1)
+    out[np.take_along_axis(~keep, order, axis=1)] = -1
+    return out

@@ -1,0 +1,95 @@
+"""Observations of the four agents: shapes, one ego equals its batch row, value ranges."""
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from harl_aim.reservation import ReservationBuilder
+from harl_aim.rl.observations import ObservationBuilder
+from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.sim.simulation import Simulation
+from harl_aim.sim.tools import netconvert
+
+pytestmark = pytest.mark.sumo
+
+
+def _snapshot(sc, steps=600):
+    with Simulation(sc) as sim:
+        for _ in range(steps):
+            snap = sim.step()
+    return snap
+
+
+def _observe(sc, snap):
+    table = ReservationBuilder(sc.conflicts).build(snap.movement, snap.dist_to_stop,
+                                                   snap.speed, sc.vehicles.length)
+    egos = np.flatnonzero(~snap.is_hv)
+    return ObservationBuilder(sc), table, egos
+
+
+def _t_junction(folder):
+    nodes = ET.Element("nodes")
+    for nid, x, y, kind in (("C", 0, 0, "priority"), ("W", -200, 0, None), ("E", 200, 0, None),
+                            ("S", 0, -200, None)):
+        ET.SubElement(nodes, "node", id=nid, x=str(x), y=str(y), **({"type": kind} if kind else {}))
+    edges = ET.Element("edges")
+    for a in ("W", "E", "S"):
+        ET.SubElement(edges, "edge", id=f"{a}2C", attrib={"from": a, "to": "C"}, numLanes="1",
+                      speed="15")
+        ET.SubElement(edges, "edge", id=f"C2{a}", attrib={"from": "C", "to": a}, numLanes="1",
+                      speed="15")
+    for name, elem in (("t.nod.xml", nodes), ("t.edg.xml", edges)):
+        ET.ElementTree(elem).write(folder / name)
+    net = folder / "t.net.xml"
+    netconvert([f"--node-files={folder / 't.nod.xml'}", f"--edge-files={folder / 't.edg.xml'}",
+                "--output-file", str(net), "--no-turnarounds", "true"])
+    return net
+
+
+@pytest.mark.parametrize("net", ["default", "t-junction"])
+def test_shapes_follow_the_net(tmp_path, net):
+    net_file = None if net == "default" else _t_junction(tmp_path)
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.0), tmp_path / "sc",
+                        end_time=60.0, seed=3, net_file=net_file)
+    n_c = len(sc.net.movements)
+    assert n_c == (16 if net == "default" else 6)
+    snap = _snapshot(sc)
+    builder, table, egos = _observe(sc, snap)
+    obs = builder.observe(snap, table, egos)
+    e = len(egos)
+    assert e > 5
+    assert obs.x.shape == (e, n_c, 6) and obs.G.shape == (e, n_c, 9, 6)
+    assert obs.R.shape == obs.R_fine.shape == (e, 15, 15, 3)
+    a1 = np.zeros(e)
+    assert obs.flat(1).shape == (e, n_c * 6 + n_c * 54)
+    assert obs.flat(2, a1).shape == (e, n_c * 60 + 1)
+    assert obs.flat(3).shape == (e, n_c * 6 + 675)
+    assert obs.flat(4, a1).shape == (e, n_c * 6 + 676)
+    # x is one-hot over connections
+    assert np.all((np.abs(obs.x).sum(axis=2) > 0).sum(axis=1) <= 1)
+
+
+def test_one_ego_alone_equals_its_row_in_the_batch_and_ranges(tmp_path):
+    sc = build_scenario(ScenarioConfig(flow=1200.0, hv_share=0.3), tmp_path, end_time=80.0,
+                        seed=5)
+    snap = _snapshot(sc, 700)
+    builder, table, egos = _observe(sc, snap)
+    batch = builder.observe(snap, table, egos)
+    for j in (0, len(egos) // 2, len(egos) - 1):
+        alone = builder.observe(snap, table, egos[j:j + 1])
+        for name in ("x", "G", "R", "R_fine"):
+            np.testing.assert_array_equal(getattr(alone, name)[0], getattr(batch, name)[j])
+    assert batch.G[..., 2].max() > 0 and batch.R.max() > 0  # something was seen
+    for arr in (batch.x, batch.G):
+        assert np.all((arr[..., :2] >= -1) & (arr[..., :2] <= 1))
+        assert np.all((arr[..., 2] >= 0) & (arr[..., 2] <= 1))
+        assert np.all((arr[..., 3] >= 0) & (arr[..., 3] < 1))
+        assert set(np.unique(arr[..., 4:])) <= {0.0, 1.0}
+    for grid in (batch.R, batch.R_fine):
+        assert grid.min() >= 0 and grid.max() <= 1
+    # the ego never appears in its own G
+    own = batch.G[np.arange(len(egos)), snap.movement[egos]]
+    ego_feats = builder.features(snap, table.in_conflict)[egos]
+    assert not np.any(np.all(own[:, :, :5] == ego_feats[:, None, :5], axis=2)
+                      & (np.abs(own).sum(axis=2) > 0))
