@@ -1,0 +1,56 @@
+"""Rewards, the upper-period sum, zones and the action composition on hand-computed cases."""
+
+import numpy as np
+
+from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, N_RATIO, OUTSIDE, compose_action, zone_of
+from harl_aim.rl.rewards import (
+    collision_signal,
+    lower_reward,
+    upper_period_reward,
+    upper_step_reward,
+)
+
+
+def test_table_one():
+    assert [(a.action_length, a.low, a.high) for a in AGENTS.values()] == [
+        (2.0, 0.0, 2.0), (0.5, -0.55, 0.4), (2.0, 0.0, 2.0), (0.5, -0.55, 0.4)]
+    assert N_RATIO == 4
+    assert [a.zone for a in AGENTS.values()] == [AREA, AREA, JUNCTION, JUNCTION]
+
+
+def test_zones():
+    z = zone_of(np.array([200.0, 150.0, 0.5, 0.0, -20.0, -21.0]), np.full(6, 20.8), 150.0)
+    assert list(z) == [OUTSIDE, AREA, AREA, JUNCTION, JUNCTION, OUTSIDE]
+
+
+def test_upper_step_reward_cases():
+    in_zone = np.array([True, True, False, False])
+    left = np.array([False, False, True, False])
+    clashed = np.array([False, True, False, True])
+    assert list(upper_step_reward(in_zone, left, clashed)) == [-1.0, -300.0, 50.0, 0.0]
+
+
+def test_upper_period_sums_four_lower_steps():
+    steps = np.array([[-1, -1, -300, -1], [-1, -1, 50, 0]])
+    assert list(upper_period_reward(steps)) == [-303.0, 48.0]
+
+
+def test_lower_reward_and_collision_signal():
+    assert list(lower_reward(np.array([True, True, False]), np.array([True, False, True]))) == \
+        [-50.0, 0.0, 0.0]
+    assert list(collision_signal(np.array([3, 4, 5]), {4, 9})) == [0.0, 1.0, 0.0]
+
+
+def test_action_composition_and_limits():
+    speed = np.array([10.0, 10.0, 14.5, 0.2, 10.0])
+    a_up = np.array([2.0, 0.0, 2.0, 0.0, 2.0])
+    a_low = np.array([0.4, -0.55, 0.4, -0.55, 0.4])
+    hold = np.array([False, False, False, False, True])
+    a = compose_action(a_up, a_low, speed, hold)
+    # 2/4 + 0.4 = 0.9 (inside [-2.5, 1.25]); -0.55; capped by v_max 15 -> 0.5; by v_min 0 -> -0.2;
+    # held after an adaptive clash -> 0
+    np.testing.assert_allclose(a, [0.9, -0.55, 0.5, -0.2, 0.0])
+    # the bounds over dt = 0.5 s: at most +2.5 x 0.5 and -5 x 0.5 m/s
+    big = compose_action(np.array([8.0, -20.0]), np.array([1.0, -1.0]), np.array([5.0, 10.0]),
+                         np.array([False, False]))
+    np.testing.assert_allclose(big, [1.25, -2.5])
