@@ -16,6 +16,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -32,12 +33,13 @@ SPEED_MODE_CONTROLLED = 0b100111
 SPEED_MODE_DEFAULT = 0b011111
 
 
-def _backend(name: str) -> ModuleType:
-    if name == "traci":
-        import traci
-        return traci
-    import libsumo
-    return libsumo
+_libsumo_busy = False
+"""libsumo holds one simulation per process: True while one is running."""
+
+
+def libsumo_available() -> bool:
+    """Whether this process can start a libsumo simulation now."""
+    return not _libsumo_busy
 
 
 class Simulation:
@@ -76,7 +78,8 @@ class Simulation:
         self._backend = "traci" if gui else (backend or "libsumo")
         if self._backend not in ("libsumo", "traci"):
             raise ValueError(f"backend must be 'libsumo' or 'traci' (got {backend!r})")
-        self._sumo: ModuleType | None = None
+        self._sumo: ModuleType | Any | None = None
+        """libsumo itself, or a TraCI connection: both have the same domains."""
         self._controlled: set[int] = set()
         # the vehicles on the network, kept up to date from SUMO's departure and arrival
         # events (asking SUMO for its id list and parsing ids every step costs more)
@@ -98,8 +101,19 @@ class Simulation:
         self.close()
 
     def start(self) -> None:
-        sumo = _backend(self._backend)
-        sumo.start(self._cmd)
+        global _libsumo_busy
+        if self._backend == "traci":
+            import traci
+            label = f"harl-aim-{id(self)}"
+            traci.start(self._cmd, label=label)
+            sumo = traci.getConnection(label)  # its own connection: several may run at once
+        else:
+            if _libsumo_busy:
+                raise RuntimeError("libsumo runs one simulation per process and one is running; "
+                                   "use backend='traci' for a second one")
+            import libsumo as sumo
+            sumo.start(self._cmd)
+            _libsumo_busy = True
         self._sumo = sumo
         # libsumo's own C function, without the Python wrapper around it: called once per
         # vehicle and step, the wrapper alone costs about a tenth of a bare SUMO step
@@ -114,8 +128,11 @@ class Simulation:
             self.signal_links = np.array([by_lanes[(link[0][0], link[0][1])] for link in links])
 
     def close(self) -> None:
+        global _libsumo_busy
         if self._sumo is not None:
             self._sumo.close()
+            if self._backend == "libsumo":
+                _libsumo_busy = False
             self._sumo = None
 
     def trip_time_loss(self) -> dict[int, float]:
