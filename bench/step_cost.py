@@ -2,9 +2,10 @@
 observations of every CAV) against SUMO's own step, at 1200 veh/lane/h with every vehicle a
 CAV, both timed in the same run; the last line is `ratio=<ours/bare>`.
 
-The snapshot and the table are built every step; the observations at every lower decision
-(0.5 s, every 5th step), which is when the agents act and need them. Their cost is spread
-over the simulation steps, as the total work per simulated second requires.
+The snapshot is built every step (the metrics need it); the table and the observations at
+every lower decision (0.5 s, every 5th step), when the agents act and are rewarded, as the
+environment does. Their cost is spread over the simulation steps: the total work per
+simulated second is what counts.
 """
 
 from __future__ import annotations
@@ -52,9 +53,9 @@ def main() -> None:
                     spent[0] = 0.0
                     t0 = time.perf_counter()
                     snap = sim.step()
-                    table = tables.build(snap.movement, snap.dist_to_stop, snap.speed,
-                                         sc.vehicles.length)
                     if i % every == 0:
+                        table = tables.build(snap.movement, snap.dist_to_stop, snap.speed,
+                                             sc.vehicles.length)
                         observer.observe(snap, table, np.flatnonzero(~snap.is_hv))
                     total = time.perf_counter() - t0
                     sumo_s += spent[0]
@@ -66,7 +67,7 @@ def main() -> None:
     print(f"step cost at 1200 veh/lane/h, all CAVs, {args.steps} steps after "
           f"{args.warmup:g} s, mean {np.mean(vehicles):.0f} vehicles (all agents)")
     print(f"bare_sumo_ms_per_step={bare:.3f}")
-    print(f"ours_ms_per_step={ours:.3f}  (snapshot + table every step, observations every "
+    print(f"ours_ms_per_step={ours:.3f}  (snapshot every step, table and observations every "
           f"{LOWER_DT:g} s)")
     print(f"ratio={ours / bare:.2f}")
 

@@ -90,7 +90,7 @@ class ObservationBuilder:
         rel = np.clip((snap.xy - self.center) / cfg.position_scale, -1.0, 1.0)
         return np.column_stack([
             rel, np.clip(snap.speed / cfg.max_speed, 0.0, 1.0), (snap.angle % 360.0) / 360.0,
-            self.is_left[snap.movement], in_conflict.astype(float)])
+            self.is_left[snap.movement], in_conflict.astype(float)]).astype(np.float32)
 
     def observe(self, snap: Snapshot, table: ReservationTable,
                 egos: np.ndarray) -> Observations:
@@ -102,7 +102,7 @@ class ObservationBuilder:
         feats = self.features(snap, lc)
         m = snap.movement
 
-        x = np.zeros((n_e, n_c, N_FEATURES))
+        x = np.zeros((n_e, n_c, N_FEATURES), dtype=np.float32)
         x[np.arange(n_e), m[egos]] = feats[egos]
 
         # per connection, the ten vehicles nearest the junction (nine plus the ego's place):
@@ -116,50 +116,64 @@ class ObservationBuilder:
         keep = place <= N_NEAREST
         nearest[conn[keep], place[keep]] = rows[keep]
 
-        # each ego sees its own connection's list without itself
-        lists = np.broadcast_to(nearest, (n_e, n_c, N_NEAREST + 1)).copy()
-        own = lists[np.arange(n_e), m[egos]]
+        # one table of the nine for everybody; an ego among the first ten of its own
+        # connection sees that connection's list without itself
+        padded = np.vstack([feats, np.zeros((1, N_FEATURES), dtype=np.float32)])
+        base = padded[nearest[:, :N_NEAREST]]  # (N_c, 9, 6); index -1 is the zero row
+        G = np.broadcast_to(base, (n_e, n_c, N_NEAREST, N_FEATURES)).copy()
+        lists = np.broadcast_to(nearest[:, :N_NEAREST], (n_e, n_c, N_NEAREST)).copy()
+        own = nearest[m[egos]]  # (E, 10)
         is_self = own == egos[:, None]
-        lists[np.arange(n_e), m[egos]] = _drop(own, is_self)
-        lists = lists[:, :, :N_NEAREST]
-        present = lists >= 0
-        G = np.where(present[..., None], feats[np.maximum(lists, 0)], 0.0)
+        hit = np.flatnonzero(is_self.any(axis=1))
+        if len(hit):
+            fixed = _drop(own[hit], is_self[hit])[:, :N_NEAREST]
+            G[hit, m[egos[hit]]] = padded[fixed]
+            lists[hit, m[egos[hit]]] = fixed
         # in conflict with ego: movements cross or merge, and both are in the set Lc
-        with_ego = (self.conflicting[m[egos][:, None, None], m[np.maximum(lists, 0)]]
-                    & lc[np.maximum(lists, 0)] & lc[egos][:, None, None] & present)
-        G[..., 5] = with_ego
+        lc_pad = np.append(lc, False)
+        mov_pad = np.append(m, 0)
+        G[..., 5] = (self.conflicting[m[egos][:, None, None], mov_pad[lists]]
+                     & lc_pad[lists] & lc[egos][:, None, None])
 
-        R = self._grid(snap, feats, egos, lc, cfg.cell)
-        R_fine = self._grid(snap, feats, egos, lc, cfg.cell_fine)
+        R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
         return Observations(x, G, R, R_fine)
 
-    def _grid(self, snap: Snapshot, feats: np.ndarray, egos: np.ndarray, lc: np.ndarray,
-              cell: float) -> np.ndarray:
-        """Ego-centred grids: forward is up; every other vehicle's front marks its cell."""
+    def _grids(self, snap: Snapshot, feats: np.ndarray, egos: np.ndarray, lc: np.ndarray,
+               cells: tuple[float, ...]) -> list[np.ndarray]:
+        """Ego-centred grids, one per cell size: forward is up; every other vehicle's front
+        marks its cell. The pairs of vehicles near each other are found once for all."""
         side = self.cfg.grid_size
         n_e, n = len(egos), len(snap.index)
-        grid = np.zeros((n_e, side, side, 3))
+        grids = [np.zeros((n_e, side, side, 3), dtype=np.float32) for _ in cells]
         if n_e == 0 or n < 2:
-            return grid
-        heading = np.radians(snap.angle[egos])  # clockwise from north
-        d = snap.xy[None, :, :] - snap.xy[egos][:, None, :]  # (E, N, 2)
-        # into ego coordinates: forward (along heading) and right
-        fwd = d[..., 0] * np.sin(heading)[:, None] + d[..., 1] * np.cos(heading)[:, None]
-        right = d[..., 0] * np.cos(heading)[:, None] - d[..., 1] * np.sin(heading)[:, None]
-        row = np.floor(side / 2 - fwd / cell).astype(np.int64)
-        col = np.floor(side / 2 + right / cell).astype(np.int64)
-        other = np.arange(n)[None, :] != egos[:, None]
-        inside = other & (row >= 0) & (row < side) & (col >= 0) & (col < side)
-        e_idx, v_idx = np.nonzero(inside)
+            return grids
+        # pairs close enough to fall in the largest grid whatever the ego's heading
+        reach = side / 2 * max(cells) * np.sqrt(2.0)
+        dx = snap.xy[None, :, 0] - snap.xy[egos, 0][:, None]  # (E, N)
+        dy = snap.xy[None, :, 1] - snap.xy[egos, 1][:, None]
+        near = (np.abs(dx) < reach) & (np.abs(dy) < reach)
+        near[np.arange(n_e), egos] = False
+        e_idx, v_idx = np.nonzero(near)
+        dx, dy = dx[e_idx, v_idx], dy[e_idx, v_idx]
+        heading = np.radians(snap.angle[egos[e_idx]])  # clockwise from north
+        sin, cos = np.sin(heading), np.cos(heading)
+        forward, right = dx * sin + dy * cos, dx * cos - dy * sin  # in ego coordinates
         speed = np.maximum(feats[v_idx, 2], STOPPED_MARK)
-        left = self.is_left[snap.movement[v_idx]] > 0
+        # write slowest first, so a cell shared by two vehicles keeps the larger speed
+        order = np.argsort(speed, kind="stable")
+        e_idx, v_idx, speed = e_idx[order], v_idx[order], speed[order]
+        forward, right = forward[order], right[order]
+        channel = (self.is_left[snap.movement[v_idx]] > 0).astype(np.int64)
         conflict = (self.conflicting[snap.movement[egos[e_idx]], snap.movement[v_idx]]
                     & lc[v_idx] & lc[egos[e_idx]])
-        r, c = row[e_idx, v_idx], col[e_idx, v_idx]
-        np.maximum.at(grid, (e_idx[~left], r[~left], c[~left], 0), speed[~left])
-        np.maximum.at(grid, (e_idx[left], r[left], c[left], 1), speed[left])
-        np.maximum.at(grid, (e_idx[conflict], r[conflict], c[conflict], 2), speed[conflict])
-        return grid
+        for grid, cell in zip(grids, cells):
+            row = np.floor(side / 2 - forward / cell).astype(np.int64)
+            col = np.floor(side / 2 + right / cell).astype(np.int64)
+            inside = (row >= 0) & (row < side) & (col >= 0) & (col < side)
+            grid[e_idx[inside], row[inside], col[inside], channel[inside]] = speed[inside]
+            both = inside & conflict
+            grid[e_idx[both], row[both], col[both], 2] = speed[both]
+        return grids
 
 
 def _drop(rows: np.ndarray, drop: np.ndarray) -> np.ndarray:
