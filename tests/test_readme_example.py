@@ -16,7 +16,8 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 @pytest.mark.sumo
 def test_readme_controller_example(tmp_path):
-    code = re.search(r"```python\n(.*?)```", README.read_text(), re.S).group(1)
+    code = next(b for b in re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+                if "register_controller" in b)
     exec(compile(code, "README.md", "exec"), {})
     try:
         demand = Demand(depart=np.array([1.0]), movement=np.array([1]), is_hv=np.array([False]))
@@ -28,3 +29,14 @@ def test_readme_controller_example(tmp_path):
         assert rec.t_exit[0] - rec.t_enter[0] > 2.5 * free_flow
     finally:
         CONTROLLERS.pop("crawl", None)
+
+
+@pytest.mark.sumo
+def test_readme_environment_example():
+    code = next(b for b in re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+                if "parallel_env" in b)
+    short = code.replace("hv_share=0.2)", "hv_share=0.2, episode_length=20, warmup=10)")
+    assert short != code  # the example is the one shown, made shorter
+    scope: dict = {}
+    exec(compile(short, "README.md", "exec"), scope)
+    assert scope["env"].agents == []  # the loop ran to the end of the episode
