@@ -59,12 +59,16 @@ class Observations:
     R_fine: np.ndarray
     """(E, L_r, L_r, 3): the paper's R'."""
 
+    def subset(self, pick: np.ndarray) -> Observations:
+        """The observations of the egos selected by `pick` (a mask or indices)."""
+        return Observations(self.x[pick], self.G[pick], self.R[pick], self.R_fine[pick])
+
     def flat(self, agent: int, upper_action: np.ndarray | None = None) -> np.ndarray:
         """State vectors s_1..s_4 (E, dim), flattened and concatenated as in the paper."""
         e = len(self.x)
         parts = {1: (self.x, self.G), 2: (self.x, self.G), 3: (self.x, self.R),
                  4: (self.x, self.R_fine)}[agent]
-        out = [p.reshape(e, -1) for p in parts]
+        out = [p.reshape(e, int(np.prod(p.shape[1:]))) for p in parts]
         if agent in (2, 4):
             if upper_action is None:
                 raise ValueError(f"agent {agent} sees the upper agent's action")

@@ -1,0 +1,68 @@
+"""The trainer's interface: per-role batches, decision times, held upper actions, outcomes."""
+
+import numpy as np
+import pytest
+
+from harl_aim.env import HierarchicalCore
+from harl_aim.rl.hierarchy import AGENTS, N_RATIO
+from harl_aim.scenario import ScenarioConfig, build_scenario
+
+pytestmark = pytest.mark.sumo
+
+
+def test_roles_decision_times_and_outcomes(tmp_path):
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=120.0,
+                        seed=4)
+    core = HierarchicalCore(sc, end_time=110.0)
+    core.reset(warmup=20.0)
+    rng = np.random.default_rng(0)
+    n_c = len(sc.net.movements)
+    dims = {1: n_c * 60, 2: n_c * 60 + 1, 3: n_c * 6 + 675, 4: n_c * 6 + 676}
+    last_upper: dict[tuple[int, int], int] = {}
+    held: dict[int, float] = {}
+    left_area: set[int] = set()
+    step = collisions = 0
+    try:
+        while core.time < 110.0 - 1e-9:
+            upper = core.upper_batches()
+            acts = {}
+            for agent, batch in upper.items():
+                assert batch.obs.shape == (len(batch.vehicles), dims[agent])
+                spec = AGENTS[agent]
+                acts[agent] = rng.uniform(spec.low, spec.high, len(batch.vehicles))
+                for k, a in zip(batch.vehicles.tolist(), acts[agent]):
+                    if (k, agent) in last_upper:  # the same zone: exactly N lower steps later
+                        assert step - last_upper[(k, agent)] == N_RATIO
+                    last_upper[(k, agent)] = step
+                    held[k] = a
+            lower = core.lower_batches(acts)
+            in_zone = set(core._snap.index[core.rows].tolist())
+            assert set(lower[2].vehicles.tolist()) | set(lower[4].vehicles.tolist()) == in_zone
+            assert not set(lower[2].vehicles.tolist()) & set(lower[4].vehicles.tolist())
+            for agent in (2, 4):
+                b = lower[agent]
+                assert b.obs.shape == (len(b.vehicles), dims[agent])
+                # the lower agent sees the upper action held since its last decision
+                np.testing.assert_allclose(b.obs[:, -1], [held[k] for k in b.vehicles.tolist()],
+                                           rtol=1e-6)
+            out = core.step({a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
+                             for a, b in lower.items()})
+            for agent in (1, 3):
+                o = out[agent]
+                assert np.all(o.reward <= 50.0) and np.all(o.reward >= -300.0 * N_RATIO)
+            left_area |= set(out[1].vehicles[out[1].done].tolist())
+            # a CAV leaving the area ends agent 1's task with +50 in its last step, after at most
+            # N - 1 steps of -1 (in the area) or -300 (clashed)
+            possible = {50.0 - a - 300.0 * b for a in range(N_RATIO) for b in range(N_RATIO)
+                        if a + b <= N_RATIO - 1}
+            finished = out[1].done & ~out[1].collided
+            assert set(out[1].reward[finished].tolist()) <= possible
+            collisions += int(out[2].collided.sum() + out[4].collided.sum())
+            step += 1
+        assert left_area, "CAVs crossed from the area into the junction"
+        print(f"random policy: {collisions} CAVs in collisions")
+        assert out[1].truncated and out[2].truncated
+        with pytest.raises(ValueError, match="needs"):
+            core.step({2: np.zeros(len(core.lower_batches({})[2].vehicles) + 1)})
+    finally:
+        core.close()
