@@ -125,19 +125,20 @@ class ObservationBuilder:
         padded = np.vstack([feats, np.zeros((1, N_FEATURES), dtype=np.float32)])
         base = padded[nearest[:, :N_NEAREST]]  # (N_c, 9, 6); index -1 is the zero row
         G = np.broadcast_to(base, (n_e, n_c, N_NEAREST, N_FEATURES)).copy()
-        lists = np.broadcast_to(nearest[:, :N_NEAREST], (n_e, n_c, N_NEAREST)).copy()
+        # in conflict with ego: movements cross or merge, and both are in the set Lc
+        lc_pad = np.append(lc, False)
+        mov_pad = np.append(m, 0)
+        G[..., 5] = (self.conflicting[m[egos]][:, :, None]
+                     & lc_pad[nearest[:, :N_NEAREST]][None] & lc[egos][:, None, None])
         own = nearest[m[egos]]  # (E, 10)
         is_self = own == egos[:, None]
         hit = np.flatnonzero(is_self.any(axis=1))
         if len(hit):
             fixed = _drop(own[hit], is_self[hit])[:, :N_NEAREST]
-            G[hit, m[egos[hit]]] = padded[fixed]
-            lists[hit, m[egos[hit]]] = fixed
-        # in conflict with ego: movements cross or merge, and both are in the set Lc
-        lc_pad = np.append(lc, False)
-        mov_pad = np.append(m, 0)
-        G[..., 5] = (self.conflicting[m[egos][:, None, None], mov_pad[lists]]
-                     & lc_pad[lists] & lc[egos][:, None, None])
+            rows_g = padded[fixed]
+            rows_g[..., 5] = (self.conflicting[m[egos[hit]][:, None], mov_pad[fixed]]
+                              & lc_pad[fixed] & lc[egos[hit]][:, None])
+            G[hit, m[egos[hit]]] = rows_g
 
         R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
         return Observations(x, G, R, R_fine)
@@ -151,14 +152,21 @@ class ObservationBuilder:
         grids = [np.zeros((n_e, side, side, 3), dtype=np.float32) for _ in cells]
         if n_e == 0 or n < 2:
             return grids
-        # pairs close enough to fall in the largest grid whatever the ego's heading
+        # pairs close enough to fall in the largest grid whatever the ego's heading: the
+        # vehicles within reach in x (a window of the vehicles sorted by x), then in y
         reach = side / 2 * max(cells) * np.sqrt(2.0)
-        dx = snap.xy[None, :, 0] - snap.xy[egos, 0][:, None]  # (E, N)
-        dy = snap.xy[None, :, 1] - snap.xy[egos, 1][:, None]
-        near = (np.abs(dx) < reach) & (np.abs(dy) < reach)
-        near[np.arange(n_e), egos] = False
-        e_idx, v_idx = np.nonzero(near)
-        dx, dy = dx[e_idx, v_idx], dy[e_idx, v_idx]
+        by_x = np.argsort(snap.xy[:, 0], kind="stable")
+        xs = snap.xy[by_x, 0]
+        lo = np.searchsorted(xs, snap.xy[egos, 0] - reach, side="left")
+        hi = np.searchsorted(xs, snap.xy[egos, 0] + reach, side="right")
+        counts = hi - lo
+        e_idx = np.repeat(np.arange(n_e), counts)
+        v_idx = by_x[np.repeat(lo, counts) + np.arange(counts.sum())
+                     - np.repeat(np.cumsum(counts) - counts, counts)]
+        dx = snap.xy[v_idx, 0] - snap.xy[egos[e_idx], 0]
+        dy = snap.xy[v_idx, 1] - snap.xy[egos[e_idx], 1]
+        keep = (np.abs(dy) < reach) & (v_idx != egos[e_idx])
+        e_idx, v_idx, dx, dy = e_idx[keep], v_idx[keep], dx[keep], dy[keep]
         heading = np.radians(snap.angle[egos[e_idx]])  # clockwise from north
         sin, cos = np.sin(heading), np.cos(heading)
         forward, right = dx * sin + dy * cos, dx * cos - dy * sin  # in ego coordinates
