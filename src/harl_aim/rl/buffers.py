@@ -1,0 +1,51 @@
+"""Replay memory over preallocated arrays; batches are named tuples. A transition's `done` is a
+termination (the agent's task ended); a truncation (time limit) is stored apart and never makes
+a transition done, so the value of the next state still counts (SB3 keeps `timeouts` for the
+same reason). A task that ends exactly at the time limit is still a termination."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Batch(NamedTuple):
+    obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    next_obs: np.ndarray
+    dones: np.ndarray
+    """1.0 where the transition ended the task (no bootstrap), else 0.0."""
+
+
+class ReplayBuffer:
+    def __init__(self, capacity: int, obs_dim: int, action_dim: int, seed: int = 0) -> None:
+        self.capacity = capacity
+        self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
+        self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
+        self.actions = np.zeros((capacity, action_dim), dtype=np.float32)
+        self.rewards = np.zeros(capacity, dtype=np.float32)
+        self.terminations = np.zeros(capacity, dtype=np.float32)
+        self.timeouts = np.zeros(capacity, dtype=np.float32)
+        self.pos, self.full = 0, False
+        self.rng = np.random.default_rng(seed)
+
+    def __len__(self) -> int:
+        return self.capacity if self.full else self.pos
+
+    def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
+            next_obs: np.ndarray, terminations: np.ndarray, timeouts: np.ndarray) -> None:
+        """Add a batch of transitions (rows), e.g. one per CAV of an agent."""
+        n = len(rewards)
+        idx = (self.pos + np.arange(n)) % self.capacity
+        self.obs[idx], self.actions[idx], self.rewards[idx] = obs, actions, rewards
+        self.next_obs[idx], self.terminations[idx], self.timeouts[idx] = \
+            next_obs, terminations, timeouts
+        self.full = self.full or self.pos + n >= self.capacity
+        self.pos = int((self.pos + n) % self.capacity)
+
+    def sample(self, batch_size: int) -> Batch:
+        idx = self.rng.integers(0, len(self), size=batch_size)
+        return Batch(self.obs[idx], self.actions[idx], self.rewards[idx], self.next_obs[idx],
+                     self.terminations[idx])

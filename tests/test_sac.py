@@ -1,0 +1,90 @@
+"""SAC: its losses on tiny hand-computed cases, the target update, the replay memory's
+termination/truncation split, the squashed policy, and the Pendulum learning threshold."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from harl_aim.rl.buffers import ReplayBuffer
+from harl_aim.rl.sac import (
+    SAC,
+    alpha_loss,
+    policy_loss,
+    q_loss,
+    soft_update,
+    value_loss,
+)
+
+
+def t(*x):
+    return torch.tensor(x, dtype=torch.float32)
+
+
+def test_losses_by_hand():
+    # J_V = mean 1/2 (V - (Q - alpha log pi))^2: V = (1, 2), Q = (3, 1), log pi = (-1, 0.5)
+    # targets 3 + 0.2 = 3.2 and 1 - 0.1 = 0.9 -> errors -2.2 and 1.1 -> (4.84 + 1.21) / 4
+    assert value_loss(t(1, 2), t(3, 1), t(-1, 0.5), torch.tensor(0.2)).item() == \
+        pytest.approx((4.84 + 1.21) / 4)
+    # J_Q: targets r + 0.9 (1 - done) V' = 1 + 0.9 x 2 = 2.8 and 0 (done) -> errors 0.2, -1
+    assert q_loss(t(3, -1), t(1, 0), t(0, 1), t(2, 5), 0.9).item() == \
+        pytest.approx((0.04 + 1.0) / 4)
+    # J_pi = mean(alpha log pi - Q) = mean(0.5 x (-1) - 2, 0.5 x 1 - 0) = (-2.5 + 0.5) / 2
+    assert policy_loss(t(-1, 1), t(2, 0), torch.tensor(0.5)).item() == pytest.approx(-1.0)
+    # J_alpha = mean(-log alpha (log pi + H)) with log alpha = 0.1, H = -1: -(0.1 x (0, 1)) / 2
+    assert alpha_loss(torch.tensor(0.1), t(1, 2), -1.0).item() == pytest.approx(-0.05)
+
+
+def test_losses_do_not_push_gradients_into_their_targets():
+    v, q_new, v_next = t(1.0).requires_grad_(), t(3.0).requires_grad_(), t(2.0).requires_grad_()
+    value_loss(v, q_new, t(0.0), torch.tensor(0.2)).backward()
+    q = t(1.0).requires_grad_()
+    q_loss(q, t(0.0), t(0.0), v_next, 0.9).backward()
+    assert v.grad is not None and q.grad is not None
+    assert q_new.grad is None and v_next.grad is None
+
+
+def test_soft_update():
+    a, b = torch.nn.Linear(2, 1), torch.nn.Linear(2, 1)
+    with torch.no_grad():
+        for p in a.parameters():
+            p.fill_(1.0)
+        for p in b.parameters():
+            p.fill_(3.0)
+    soft_update(a, b, tau=0.25)
+    for p in a.parameters():
+        assert torch.allclose(p, torch.full_like(p, 1.5))  # 0.25 x 3 + 0.75 x 1
+
+
+def test_truncation_is_not_termination():
+    buf = ReplayBuffer(4, 1, 1)
+    # rows 0..2: terminated; truncated; terminated at the time limit (a termination wins)
+    buf.add(np.arange(3.0)[:, None], np.zeros((3, 1)), np.zeros(3), np.zeros((3, 1)),
+            terminations=np.array([1.0, 0.0, 1.0]), timeouts=np.array([0.0, 1.0, 1.0]))
+    assert len(buf) == 3
+    b = buf.sample(64)
+    expected = {0: 1.0, 1: 0.0, 2: 1.0}
+    assert all(d == expected[int(o)] for o, d in zip(b.obs[:, 0], b.dones))
+    assert {int(o) for o in b.obs[:, 0]} == {0, 1, 2}
+    buf.add(np.ones((2, 1)), np.ones((2, 1)), np.ones(2), np.ones((2, 1)), np.zeros(2),
+            np.zeros(2))
+    assert len(buf) == 4 and buf.pos == 1  # wrapped around
+
+
+def test_squashed_policy_stays_in_bounds_and_log_prob_is_finite():
+    agent = SAC(3, np.array([-2.0]), np.array([2.0]), seed=1)
+    with torch.no_grad():
+        a, log_pi, mean = agent.actor(torch.randn(1000, 3) * 10)
+    assert float(a.abs().max()) <= 2.0 and float(mean.abs().max()) <= 2.0
+    assert torch.isfinite(log_pi).all()
+    assert math.isclose(agent.alpha.item(), 0.2, rel_tol=1e-6)
+
+
+@pytest.mark.slow
+def test_pendulum_within_20k_steps():
+    from harl_aim.rl.gym_check import train_and_evaluate
+
+    mean_return = train_and_evaluate("Pendulum-v1", steps=20_000, seed=0)
+    print(f"Pendulum-v1 mean return over 10 episodes after 20k steps: {mean_return:.1f}")
+    assert mean_return >= -250.0
