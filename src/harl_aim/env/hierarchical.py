@@ -15,8 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.reservation import HOLD, UNASSIGNED, ReservationBuilder
-from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, LOWER_DT, N_RATIO, compose_action, zone_of
+from harl_aim.env.state import decision_state
+from harl_aim.reservation import HOLD, ReservationBuilder
+from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, LOWER_DT, N_RATIO, compose_action
 from harl_aim.rl.observations import ObservationBuilder
 from harl_aim.rl.rewards import lower_reward, upper_step_reward
 from harl_aim.scenario.build import Scenario
@@ -90,14 +91,11 @@ class HierarchicalCore:
 
     # -- what to decide now -------------------------------------------------------------------
     def _refresh(self) -> None:
-        snap, sc = self._snap, self.scenario
-        self.table = self.table_builder.build(snap.movement, snap.dist_to_stop, snap.speed,
-                                              sc.vehicles.length, self._assigned[snap.index])
-        self._assigned[snap.index] = self.table.status != UNASSIGNED
-        self.zone = zone_of(snap.dist_to_stop, sc.net.path_lengths[snap.movement],
-                            self.control_zone)
-        self.rows = np.flatnonzero(~snap.is_hv & np.isin(self.zone, (AREA, JUNCTION)))
-        self.obs = self.obs_builder.observe(snap, self.table, self.rows)
+        snap = self._snap
+        state = decision_state(snap, self.scenario, self.table_builder, self.obs_builder,
+                               self._assigned, self.control_zone)
+        self.table, self.zone, self.rows, self.obs = state.table, state.zone, state.rows, \
+            state.obs
         k = snap.index[self.rows]
         self.due = (self.upper_zone[k] != self.zone[self.rows]) | (self.upper_steps[k] >= N_RATIO)
 

@@ -21,8 +21,9 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from harl_aim.reservation import HOLD, UNASSIGNED, ReservationBuilder
-from harl_aim.rl.hierarchy import AREA, JUNCTION, LOWER_DT, MAX_ACCEL, MAX_DECEL, zone_of
+from harl_aim.env.state import decision_state
+from harl_aim.reservation import HOLD, ReservationBuilder
+from harl_aim.rl.hierarchy import LOWER_DT, MAX_ACCEL, MAX_DECEL
 from harl_aim.rl.observations import ObservationBuilder
 from harl_aim.rl.rewards import lower_reward, upper_step_reward
 from harl_aim.scenario import ScenarioConfig, build_scenario
@@ -121,15 +122,12 @@ class IntersectionEnv(ParallelEnv):
 
     # -- observations and rewards -------------------------------------------------------------
     def _observe(self, collided: set[int]):
-        snap, sc = self._snap, self.scenario
-        self._table = table = self.table_builder.build(
-            snap.movement, snap.dist_to_stop, snap.speed, sc.vehicles.length,
-            self._assigned[snap.index])
-        self._assigned[snap.index] = table.status != UNASSIGNED
-        zone = zone_of(snap.dist_to_stop, sc.net.path_lengths[snap.movement], self.control_zone)
-        rows = np.flatnonzero(~snap.is_hv & np.isin(zone, (AREA, JUNCTION)))
+        snap = self._snap
+        state = decision_state(snap, self.scenario, self.table_builder, self.obs_builder,
+                               self._assigned, self.control_zone)
+        self._table = table = state.table
+        zone, rows, built = state.zone, state.rows, state.obs
         present = {vehicle_id(int(snap.index[r])): int(r) for r in rows}
-        built = self.obs_builder.observe(snap, table, rows)
         flat = np.concatenate([built.x.reshape(len(rows), -1), built.G.reshape(len(rows), -1),
                                built.R.reshape(len(rows), -1),
                                np.eye(2)[zone[rows]].reshape(len(rows), 2)],
