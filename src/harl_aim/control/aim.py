@@ -138,9 +138,7 @@ class AIMController(Controller):
                                   for m in net.movements])
         lanes = sorted({m.from_lane for m in net.movements})
         self.lane_of_movement = np.array([lanes.index(m.from_lane) for m in net.movements])
-        self.conflicting = np.zeros((len(net.movements),) * 2, dtype=bool)
-        for a, b in cp.movements:
-            self.conflicting[a, b] = self.conflicting[b, a] = True
+        self.conflicting = cp.conflicting_movements()
         n = len(scenario.demand)
         self.granted_at = np.full(n, np.nan)
         """When each vehicle's reservation was granted [s] (NaN: never)."""

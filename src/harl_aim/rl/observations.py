@@ -84,9 +84,7 @@ class ObservationBuilder:
         self.center = net.center
         self.is_left = np.array([m.is_left for m in net.movements], dtype=float)
         self.path_length = net.path_lengths
-        self.conflicting = np.zeros((self.n_connections,) * 2, dtype=bool)
-        for a, b in scenario.conflicts.movements:
-            self.conflicting[a, b] = self.conflicting[b, a] = True
+        self.conflicting = scenario.conflicts.conflicting_movements()
 
     def features(self, snap: Snapshot, in_conflict: np.ndarray) -> np.ndarray:
         """(N, 6) features of every vehicle of the snapshot."""

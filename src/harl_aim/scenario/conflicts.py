@@ -34,6 +34,12 @@ class ConflictPoints:
     def count(self) -> int:
         return len(self.xy)
 
+    def conflicting_movements(self) -> np.ndarray:
+        """(M, M) True where two movements share at least one conflict point."""
+        out = np.zeros((self.distance.shape[0],) * 2, dtype=bool)
+        out[self.movements[:, 0], self.movements[:, 1]] = True
+        return out | out.T
+
     def of_movement(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """Indices of movement m's conflict points in path order, and their distances [m]."""
         row = self.distance[m]
