@@ -26,6 +26,8 @@ def compare(*args: str, **kw) -> subprocess.CompletedProcess:
     (["--methods", "fixed-time", "--flows", "450,-3"], "--flows: each flow must be in (0, 3600]"),
     (["--methods", "fixed-time", "--seeds", "0"], "--seeds must be >= 1 (got 0)"),
     (["--methods", "fixed-time", "--address", "127.0.0.1:9"], "cannot reach a Ray cluster"),
+    (["--methods", "fixed-time", "--checkpoint", "harl=x.pt"], "--checkpoint must be METHOD=PATH"),
+    (["--methods", "harl", "--checkpoint", "harl=missing.pt"], "missing.pt does not exist"),
 ])
 def test_bad_input_one_line_exit_2(tmp_path, args, says):
     proc = compare("--out", str(tmp_path / "out"), *args)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -11,6 +12,8 @@ from pathlib import Path
 from harl_aim.config import add_arguments, from_args, override
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
+from harl_aim.rl.hierarchical import TrainConfig
+from harl_aim.rl.sac import SACConfig
 from harl_aim.scenario import ScenarioConfig, build_scenario
 
 SCENARIO_FLAGS = ["flow", "hv_share", "turn_share", "approach_length", "exit_length",
@@ -40,6 +43,8 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", type=Path, required=True, help="folder for results")
     ev.add_argument("--net", type=Path, help="your own single-intersection SUMO net")
     ev.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (TraCI)")
+    ev.add_argument("--checkpoint", help="policy of a learned method (harl, sac): a best.pt, "
+                    "policy.pt or checkpoints/last.pt of `harl-aim train` (default: shipped)")
     add_arguments(ev, RunConfig, ["method", "duration", "warmup", "step_length", "seed",
                                   "window_start"])
     add_arguments(ev, ScenarioConfig, SCENARIO_FLAGS)
@@ -54,9 +59,24 @@ def _parser() -> argparse.ArgumentParser:
                     help="CPUs of the local Ray cluster (default: all)")
     cp.add_argument("--address", help="host:port of an existing Ray cluster to join")
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cp.add_argument("--checkpoint", action="append", default=[], metavar="METHOD=PATH",
+                    help="policy of a learned method instead of the shipped one (repeatable)")
     add_arguments(cp, RunConfig, ["duration", "warmup", "step_length"])
     add_arguments(cp, ScenarioConfig, [f for f in SCENARIO_FLAGS if f != "flow"])
     cp.epilog = "methods: " + ", ".join(sorted(CONTROLLERS))
+
+    tr = sub.add_parser("train", help="train a learned method (harl or sac) on SUMO episodes")
+    tr.add_argument("--out", type=Path, required=True, help="folder for checkpoints and logs")
+    tr.add_argument("--resume", action="store_true",
+                    help="continue from OUT/checkpoints/last.pt (same flags, more --epochs ok)")
+    tr.add_argument("--no-progress", action="store_true", help="one line per epoch, no bar")
+    add_arguments(tr, TrainConfig, [f.name for f in dataclasses.fields(TrainConfig)])
+    add_arguments(tr, SACConfig, [f.name for f in dataclasses.fields(SACConfig)])
+    add_arguments(tr, ScenarioConfig, SCENARIO_FLAGS)
+
+    pt = sub.add_parser("plot-training", help="training curves of `harl-aim train` folders")
+    pt.add_argument("runs", type=Path, nargs="+", help="folders written by `harl-aim train`")
+    pt.add_argument("--out", type=Path, required=True, help="image file (.png, .pdf, .svg)")
     return p
 
 
@@ -77,7 +97,7 @@ def _cmd_evaluate(ns: argparse.Namespace) -> None:
     run = from_args(RunConfig, ns)
     cfg = from_args(ScenarioConfig, ns)
     started = time.perf_counter()
-    summary = evaluate(run, cfg, ns.out, gui=ns.gui, net_file=ns.net)
+    summary = evaluate(run, cfg, ns.out, gui=ns.gui, net_file=ns.net, checkpoint=ns.checkpoint)
     print(f"{run.method} at {cfg.flow:g} veh/lane/h, HV share {cfg.hv_share:g}, "
           f"{run.duration:g} s measured after {run.warmup:g} s warm-up, seed {run.seed} "
           f"({time.perf_counter() - started:.1f} s wall)")
@@ -98,12 +118,20 @@ def _list(text: str, kind: type, flag: str) -> list:
 
 def _cmd_compare(ns: argparse.Namespace) -> int:
     from harl_aim import compare
-    from harl_aim.control import make_controller
+    from harl_aim.control import check_method, make_controller
     from harl_aim.report.compare_tables import collect, write_tables
 
     methods = _list(ns.methods, str, "--methods")
+    checkpoints = {}
+    for item in ns.checkpoint:
+        method, sep, path = item.partition("=")
+        if not sep or not path or method not in methods:
+            raise UsageError(f"--checkpoint must be METHOD=PATH with METHOD one of --methods "
+                             f"(got {item!r})")
+        checkpoints[method] = path
     for m in methods:
-        make_controller(m)
+        check_method(m)
+        make_controller(m, checkpoints.get(m))  # a missing or unreadable policy fails now
     flows = _list(ns.flows, float, "--flows")
     if ns.seeds < 1:
         raise UsageError(f"--seeds must be >= 1 (got {ns.seeds})")
@@ -123,7 +151,7 @@ def _cmd_compare(ns: argparse.Namespace) -> int:
             for seed in range(1, ns.seeds + 1):
                 specs.append(compare.RunSpec(
                     method, flow, seed, override(base_run, method=method, seed=seed), scenario,
-                    compare.run_folder(ns.out, method, flow, seed)))
+                    compare.run_folder(ns.out, method, flow, seed), checkpoints.get(method)))
     compare.remove_scratch(ns.out)
     todo = [s for s in specs if not compare.is_complete(s)]
     print(f"{len(specs)} runs: {len(specs) - len(todo)} already complete, {len(todo)} to run "
@@ -151,6 +179,23 @@ def _cmd_compare(ns: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _cmd_train(ns: argparse.Namespace) -> None:
+    from harl_aim.rl.hierarchical import train
+
+    cfg = from_args(TrainConfig, ns)
+    started = time.perf_counter()
+    trainer = train(cfg, from_args(ScenarioConfig, ns), from_args(SACConfig, ns), ns.out,
+                    resume=ns.resume, progress=not ns.no_progress)
+    best = trainer.best or {}
+    print(f"{cfg.method}: {trainer.epoch} epochs ({trainer.decisions * 0.5:.0f} s simulated "
+          f"in all) in {time.perf_counter() - started:.0f} s wall this call")
+    if best:
+        print(f"best epoch {best['epoch']}: C={best['sim/collisions_per_h']:.1f}/h "
+              f"t_cross={best['sim/t_cross_s']:.2f} s -> {ns.out / 'best.pt'}")
+    print(f"last policy: {ns.out / 'policy.pt'}; log: {ns.out / 'train.csv'}; "
+          f"TensorBoard: {ns.out / 'tb'}")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         ns = _parser().parse_args(argv)
@@ -160,6 +205,12 @@ def main(argv: list[str] | None = None) -> int:
             _cmd_evaluate(ns)
         elif ns.command == "compare":
             return _cmd_compare(ns)
+        elif ns.command == "train":
+            _cmd_train(ns)
+        elif ns.command == "plot-training":
+            from harl_aim.report.plots import plot_training
+
+            print(f"training curves: {plot_training(ns.runs, ns.out)}")
     except UsageError as exc:
         print(f"harl-aim: {exc}", file=sys.stderr)
         return 2

@@ -17,6 +17,7 @@ import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+from harl_aim.control.learned import policy_identity
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
 from harl_aim.io import atomic_write_text
@@ -32,6 +33,8 @@ class RunSpec:
     run: RunConfig
     scenario: ScenarioConfig
     folder: Path
+    checkpoint: str | None = None
+    """Policy of a learned method (None: the shipped one; baselines have none)."""
 
     @property
     def label(self) -> str:
@@ -53,6 +56,7 @@ def is_complete(spec: RunSpec) -> bool:
     return (fields <= set(metrics) and metrics.get("method") == spec.method
             and config.get("run") == dataclasses.asdict(spec.run)
             and config.get("scenario") == dataclasses.asdict(spec.scenario)
+            and config.get("policy") == policy_identity(spec.method, spec.checkpoint)
             and (spec.folder / "vehicles.csv").is_file())
 
 
@@ -62,7 +66,7 @@ def execute(spec: RunSpec) -> dict:
     shutil.rmtree(scratch, ignore_errors=True)
     started = time.perf_counter()
     try:
-        summary = evaluate(spec.run, spec.scenario, scratch)
+        summary = evaluate(spec.run, spec.scenario, scratch, checkpoint=spec.checkpoint)
         wall = time.perf_counter() - started
         atomic_write_text(scratch / "run.log", f"{spec.label}\nfinished in {wall:.1f} s wall\n"
                           f"{json.dumps(dataclasses.asdict(summary), indent=2)}\n")

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from harl_aim.config import check_fields, param
 from harl_aim.control import Controller, make_controller
+from harl_aim.control.learned import policy_identity
 from harl_aim.io import atomic_write_json, atomic_write_text
 from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
@@ -70,9 +71,11 @@ def control_step(sim: Simulation, controller: Controller, rec: Recorder) -> Snap
 
 
 def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
-             net_file: Path | None = None) -> Summary:
-    """Evaluate one method once and write vehicles.csv, metrics.json and config.json to `out`."""
-    controller = make_controller(run.method)  # an unknown name fails before anything is written
+             net_file: Path | None = None, checkpoint: str | None = None) -> Summary:
+    """Evaluate one method once and write vehicles.csv, metrics.json and config.json to `out`;
+    `checkpoint` is the policy of a learned method (default: the shipped one)."""
+    # an unknown name or an unreadable policy fails before anything is written
+    controller = make_controller(run.method, checkpoint)
     out = Path(out)
     scenario = build_scenario(scenario_cfg, out / "scenario", end_time=run.end_time,
                               seed=run.seed, step_length=run.step_length, net_file=net_file)
@@ -84,6 +87,7 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
     atomic_write_json(out / "config.json", {
         "run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
         "vehicles": dataclasses.asdict(scenario.vehicles),
-        "net": str(net_file) if net_file else "generated"})
+        "net": str(net_file) if net_file else "generated",
+        **({"policy": policy} if (policy := policy_identity(run.method, checkpoint)) else {})})
     atomic_write_json(out / "metrics.json", {"method": run.method, **summary_dict(summary)})
     return summary

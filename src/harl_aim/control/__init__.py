@@ -4,6 +4,7 @@ from harl_aim.control import (  # noqa: F401  (each module registers its control
     fcfs_vtl,
     fcfs_vtl_platoon,
     fixed_time,
+    learned,
     lqf,
     no_control,
     reservation,
@@ -13,8 +14,11 @@ from harl_aim.control.base import (
     CONTROLLERS,
     Command,
     Controller,
+    check_method,
+    learned_methods,
     make_controller,
     register_controller,
 )
 
-__all__ = ["CONTROLLERS", "Command", "Controller", "make_controller", "register_controller"]
+__all__ = ["CONTROLLERS", "Command", "Controller", "check_method", "learned_methods",
+           "make_controller", "register_controller"]

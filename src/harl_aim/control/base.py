@@ -66,7 +66,23 @@ def register_controller(name: str) -> Callable[[type[Controller]], type[Controll
     return add
 
 
-def make_controller(name: str) -> Controller:
+def check_method(name: str) -> None:
+    """Fail in one line unless `name` is a registered controller."""
     if name not in CONTROLLERS:
         raise UsageError(f"unknown method {name!r}; known: {', '.join(sorted(CONTROLLERS))}")
+
+
+def learned_methods() -> list[str]:
+    """The methods driven by a trained policy (they take a checkpoint)."""
+    return sorted(n for n, cls in CONTROLLERS.items() if getattr(cls, "learned", False))
+
+
+def make_controller(name: str, checkpoint: str | None = None) -> Controller:
+    """A fresh controller by name; `checkpoint` is the policy of a learned method."""
+    check_method(name)
+    if name in learned_methods():
+        return CONTROLLERS[name](checkpoint=checkpoint)
+    if checkpoint:
+        raise UsageError(f"a checkpoint applies to the learned methods only "
+                         f"({', '.join(learned_methods())}), not to {name!r}")
     return CONTROLLERS[name]()

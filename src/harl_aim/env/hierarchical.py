@@ -11,17 +11,20 @@ every step for every CAV in its zone and sees the upper agent's current action.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from harl_aim.env.state import decision_state
+from harl_aim.metrics.recorder import Recorder
 from harl_aim.reservation import HOLD, ReservationBuilder
 from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, LOWER_DT, N_RATIO, compose_action
 from harl_aim.rl.observations import ObservationBuilder
 from harl_aim.rl.rewards import lower_reward, upper_step_reward
 from harl_aim.scenario.build import Scenario
 from harl_aim.sim.simulation import Simulation, libsumo_available
+from harl_aim.sim.snapshot import Snapshot
 
 UPPER_OF_ZONE = {AREA: 1, JUNCTION: 3}
 LOWER_OF_ZONE = {AREA: 2, JUNCTION: 4}
@@ -60,12 +63,29 @@ class HierarchicalCore:
         self.obs_builder = ObservationBuilder(scenario)
         self.table_builder = ReservationBuilder(scenario.conflicts)
         self.sim: Simulation | None = None
+        self.recorder: Recorder | None = None
+        self._steps_per_decision = round(LOWER_DT / scenario.step_length)
+        self.seconds = {"sumo": 0.0, "observe": 0.0}
+        """Wall time in SUMO steps (with the recorder) and in building decisions (reservation
+        table and observations) [s]."""
 
-    def reset(self, warmup: float = 0.0) -> None:
+    def reset(self, warmup: float = 0.0, recorder: Recorder | None = None) -> None:
+        """Start SUMO, run `warmup` seconds without control, and build the first decision.
+        A `recorder` sees every SUMO step (the metrics of evaluation, measured while
+        training)."""
         self.close()
         backend = self.backend or ("libsumo" if libsumo_available() else "traci")
         self.sim = Simulation(self.scenario, backend=backend)
         self.sim.start()
+        self.recorder = recorder
+        snap = self._sim_step()
+        for _ in range(round(warmup / self.scenario.step_length)):
+            snap = self._sim_step()
+        self.begin(snap)
+
+    def begin(self, snap: Snapshot) -> None:
+        """Forget every decision and build the first one from `snap` (also used by the
+        learned controllers, which see SUMO through `Controller.act`)."""
         n = len(self.scenario.demand)
         self._assigned = np.zeros(n, dtype=bool)
         self.upper_zone = np.full(n, -1)
@@ -73,16 +93,23 @@ class HierarchicalCore:
         self.upper_action = np.zeros(n)
         self.upper_steps = np.zeros(n, dtype=np.int64)
         self.upper_reward = np.zeros(n)
-        self._steps_per_decision = round(LOWER_DT / self.scenario.step_length)
-        self._snap = self.sim.step()
-        for _ in range(round(warmup / self.scenario.step_length)):
-            self._snap = self.sim.step()
+        self._snap = snap
         self._refresh()
+
+    def _sim_step(self) -> Snapshot:
+        started = time.perf_counter()
+        snap = self.sim.step()
+        if self.recorder is not None:
+            self.recorder.update(snap)
+        self.seconds["sumo"] += time.perf_counter() - started
+        return snap
 
     def close(self) -> None:
         if self.sim is not None:
             self.sim.close()
-            self.sim.trip_time_loss()
+            time_loss = self.sim.trip_time_loss()
+            if self.recorder is not None:
+                self.recorder.set_time_loss(time_loss)
             self.sim = None
 
     @property
@@ -91,6 +118,11 @@ class HierarchicalCore:
 
     # -- what to decide now -------------------------------------------------------------------
     def _refresh(self) -> None:
+        started = time.perf_counter()
+        self._build_decision()
+        self.seconds["observe"] += time.perf_counter() - started
+
+    def _build_decision(self) -> None:
         snap = self._snap
         state = decision_state(snap, self.scenario, self.table_builder, self.obs_builder,
                                self._assigned, self.control_zone)
@@ -135,8 +167,21 @@ class HierarchicalCore:
     def step(self, lower_actions: dict[int, np.ndarray]) -> dict[int, Outcome]:
         """Apply the composed speed changes, advance one lower step, and return what the
         decisions whose feedback period ended have earned."""
+        vehicles, speeds = self.speeds(lower_actions)
+        self.sim.apply_speeds(vehicles, speeds)
+        collided: set[int] = set()
+        for _ in range(self._steps_per_decision):
+            snap = self._sim_step()
+            for c in snap.collisions:
+                collided |= {c.collider, c.victim}
+        return self.advance(snap, collided)
+
+    def speeds(self, lower_actions: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """The target speeds [m/s] of the acting CAVs (vehicle indices, speeds) from the lower
+        agents' actions (one per vehicle of each lower batch, in its order)."""
         snap = self._snap
-        acted: dict[int, np.ndarray] = {}
+        self._acted: dict[int, np.ndarray] = {}
+        vehicles, speeds = [], []
         for zone, agent in LOWER_OF_ZONE.items():
             pick = self.rows[self.zone[self.rows] == zone]
             a_low = np.asarray(lower_actions.get(agent, np.zeros(0)), dtype=float).reshape(-1)
@@ -147,15 +192,17 @@ class HierarchicalCore:
             a = compose_action(self.upper_action[k], np.clip(a_low, spec.low, spec.high),
                                snap.speed[pick], self.table.status[pick] == HOLD,
                                v_max=self.scenario.vehicles.max_speed)
-            self.sim.apply_speeds(k, snap.speed[pick] + a)
-            acted[agent] = k
-        collided: set[int] = set()
-        for _ in range(self._steps_per_decision):
-            self._snap = self.sim.step()
-            for c in self._snap.collisions:
-                collided |= {c.collider, c.victim}
+            vehicles.append(k)
+            speeds.append(snap.speed[pick] + a)
+            self._acted[agent] = k
+        return np.concatenate(vehicles), np.concatenate(speeds)
+
+    def advance(self, snap: Snapshot, collided: set[int]) -> dict[int, Outcome]:
+        """Take `snap`, one lower step after the last decision, as the new decision state;
+        `collided` holds the vehicles SUMO reported in a collision in between."""
+        self._snap = snap
         self._refresh()
-        return self._outcomes(acted, collided)
+        return self._outcomes(self._acted, collided)
 
     def _outcomes(self, acted: dict[int, np.ndarray], collided: set[int]) -> dict[int, Outcome]:
         snap = self._snap

@@ -128,10 +128,7 @@ class IntersectionEnv(ParallelEnv):
         self._table = table = state.table
         zone, rows, built = state.zone, state.rows, state.obs
         present = {vehicle_id(int(snap.index[r])): int(r) for r in rows}
-        flat = np.concatenate([built.x.reshape(len(rows), -1), built.G.reshape(len(rows), -1),
-                               built.R.reshape(len(rows), -1),
-                               np.eye(2)[zone[rows]].reshape(len(rows), 2)],
-                              axis=1).astype(np.float32)
+        flat = built.flat_single(zone[rows]).astype(np.float32)
         obs = {a: flat[i] for i, a in enumerate(present)}
         rewards, terminations, truncations, infos = {}, {}, {}, {}
         truncate = snap.time >= self._t_end - 1e-9

@@ -20,10 +20,14 @@ class Batch(NamedTuple):
 
 
 class ReplayBuffer:
-    def __init__(self, capacity: int, obs_dim: int, action_dim: int, seed: int = 0) -> None:
+    def __init__(self, capacity: int, obs_dim: int, action_dim: int, seed: int = 0,
+                 obs_dtype: type = np.float32) -> None:
+        """`obs_dtype` float16 halves the memory of observations bounded in [-1, 1] (their
+        resolution stays below 1e-3); batches come out as float32 either way. The arrays are
+        allocated lazily by the OS, so memory grows with the transitions stored."""
         self.capacity = capacity
-        self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
-        self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
+        self.obs = np.zeros((capacity, obs_dim), dtype=obs_dtype)
+        self.next_obs = np.zeros((capacity, obs_dim), dtype=obs_dtype)
         self.actions = np.zeros((capacity, action_dim), dtype=np.float32)
         self.rewards = np.zeros(capacity, dtype=np.float32)
         self.terminations = np.zeros(capacity, dtype=np.float32)
@@ -47,5 +51,27 @@ class ReplayBuffer:
 
     def sample(self, batch_size: int) -> Batch:
         idx = self.rng.integers(0, len(self), size=batch_size)
-        return Batch(self.obs[idx], self.actions[idx], self.rewards[idx], self.next_obs[idx],
-                     self.terminations[idx])
+        return Batch(self.obs[idx].astype(np.float32), self.actions[idx], self.rewards[idx],
+                     self.next_obs[idx].astype(np.float32), self.terminations[idx])
+
+    def state(self) -> dict:
+        """The stored transitions and the sampling state, as tensors and plain data (for a
+        checkpoint loaded with `weights_only=True`)."""
+        import torch
+
+        n = len(self)
+        arrays = {name: torch.from_numpy(getattr(self, name)[:n]) for name in
+                  ("obs", "next_obs", "actions", "rewards", "terminations", "timeouts")}
+        return {"arrays": arrays, "pos": self.pos, "full": self.full,
+                "rng": self.rng.bit_generator.state}
+
+    def load_state(self, state: dict) -> None:
+        arrays = state["arrays"]
+        n = len(arrays["rewards"])
+        if n > self.capacity or arrays["obs"].shape[1:] != self.obs.shape[1:]:
+            raise ValueError(f"replay memory of {n} x {tuple(arrays['obs'].shape[1:])} does "
+                             f"not fit {self.capacity} x {self.obs.shape[1:]}")
+        for name, value in arrays.items():
+            getattr(self, name)[:n] = value.numpy()
+        self.pos, self.full = int(state["pos"]), bool(state["full"])
+        self.rng.bit_generator.state = state["rng"]

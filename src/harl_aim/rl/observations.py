@@ -76,6 +76,14 @@ class Observations:
         return np.concatenate(out, axis=1)
 
 
+    def flat_single(self, zone: np.ndarray) -> np.ndarray:
+        """The single-level agent's state (E, dim): [x, G, R, zone one-hot (area, junction)],
+        everything one agent needs to drive a CAV through both zones."""
+        e = len(self.x)
+        parts = [self.x, self.G, self.R]
+        return np.concatenate([p.reshape(e, int(np.prod(p.shape[1:]))) for p in parts]
+                              + [np.eye(2)[zone].reshape(e, 2)], axis=1)
+
 class ObservationBuilder:
     def __init__(self, scenario: Scenario, cfg: ObservationConfig | None = None) -> None:
         self.cfg = cfg or ObservationConfig()

@@ -172,3 +172,21 @@ class SAC:
         soft_update(self.vf_target, self.vf, cfg.tau)
         self.updates += 1
         return logs
+
+    # -- checkpoints: tensors and plain data only (loaded with weights_only=True) ------------
+    def state(self) -> dict:
+        return {"actor": self.actor.state_dict(), "vf": self.vf.state_dict(),
+                "vf_target": self.vf_target.state_dict(), "qfs": self.qfs.state_dict(),
+                "log_alpha": self.log_alpha.detach().clone(),
+                "actor_opt": self.actor_opt.state_dict(), "vf_opt": self.vf_opt.state_dict(),
+                "qf_opt": self.qf_opt.state_dict(), "alpha_opt": self.alpha_opt.state_dict(),
+                "updates": self.updates}
+
+    def load_state(self, state: dict) -> None:
+        for name in ("actor", "vf", "vf_target", "qfs"):
+            getattr(self, name).load_state_dict(state[name])
+        with torch.no_grad():
+            self.log_alpha.copy_(state["log_alpha"])
+        for name in ("actor_opt", "vf_opt", "qf_opt", "alpha_opt"):
+            getattr(self, name).load_state_dict(state[name])
+        self.updates = int(state["updates"])

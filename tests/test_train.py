@@ -1,0 +1,195 @@
+"""The trainer: transitions paired per CAV, state that survives a checkpoint, `harl-aim train`
+resumed after kill -9, and one-line errors for bad checkpoints."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from harl_aim.env.hierarchical import Outcome
+from harl_aim.rl.buffers import ReplayBuffer
+from harl_aim.rl.hierarchical import Transitions
+from harl_aim.rl.sac import SAC, SACConfig
+
+TINY = ["--flow", "900", "--hv-share", "0.5", "--episode-length", "15", "--warmup", "10",
+        "--learning-starts", "5", "--batch-size", "16", "--hidden", "32", "--no-progress"]
+
+
+def _outcome(vehicles, reward, done, truncated=False):
+    v = np.array(vehicles)
+    return Outcome(0, v, np.array(reward, float), np.array(done), truncated,
+                   np.zeros(len(v), bool))
+
+
+def test_transitions_pair_decisions_rewards_and_next_states():
+    t = Transitions()
+    obs = np.arange(6, dtype=np.float32).reshape(3, 2)
+    t.decided(np.array([7, 8, 9]), obs, np.array([0.1, 0.2, 0.3]))
+    t.feedback(_outcome([7, 8, 9], [-1.0, 50.0, -300.0], [False, True, False]))
+    # 8 finished its task: a transition at once, no bootstrap
+    assert len(t.ready) == 1
+    o, a, r, _nxt, d = t.ready[0]
+    assert (a, r, d) == (pytest.approx(0.2), 50.0, 1.0) and np.array_equal(o, obs[1])
+    # 7 and 9 wait for their next decision, whose state is their next state
+    nxt_obs = obs + 10
+    t.decided(np.array([9, 7]), nxt_obs[:2], np.array([0.0, 0.0]))
+    by_reward = {r: (o, nxt, d) for o, _, r, nxt, d in t.ready[1:]}
+    assert set(by_reward) == {-1.0, -300.0}
+    assert np.array_equal(by_reward[-300.0][0], obs[2])
+    assert np.array_equal(by_reward[-300.0][1], nxt_obs[0]) and by_reward[-300.0][2] == 0.0
+    assert np.array_equal(by_reward[-1.0][1], nxt_obs[1])
+    # the end of the episode cuts 9's and 7's decisions: dropped, not made terminal
+    t.feedback(_outcome([9, 7], [-1.0, -1.0], [False, False], truncated=True))
+    memory = ReplayBuffer(10, 2, 1)
+    assert t.drain_into(memory) == 3 and len(memory) == 3 and not t.ready
+    assert sorted(memory.terminations[:3].tolist()) == [0.0, 0.0, 1.0]
+
+
+def test_replay_memory_and_agent_state_round_trip(tmp_path):
+    memory = ReplayBuffer(50, 3, 1, seed=3, obs_dtype=np.float16)
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        n = 17
+        memory.add(rng.uniform(-1, 1, (n, 3)), rng.uniform(-1, 1, (n, 1)), rng.normal(size=n),
+                   rng.uniform(-1, 1, (n, 3)), np.zeros(n), np.zeros(n))
+    agent = SAC(3, np.array([-1.0]), np.array([1.0]), SACConfig(batch_size=8, hidden=16))
+    for _ in range(3):
+        agent.update(memory.sample(8))
+    path = tmp_path / "state.pt"
+    torch.save({"agent": agent.state(), "memory": memory.state()}, path)
+    data = torch.load(path, weights_only=True)
+    memory2 = ReplayBuffer(50, 3, 1, seed=99, obs_dtype=np.float16)
+    memory2.load_state(data["memory"])
+    agent2 = SAC(3, np.array([-1.0]), np.array([1.0]), SACConfig(batch_size=8, hidden=16),
+                 seed=5)
+    agent2.load_state(data["agent"])
+    assert len(memory2) == len(memory) == 50 and memory2.pos == memory.pos
+    b1, b2 = memory.sample(8), memory2.sample(8)  # same stored data, same sampling state
+    for x, y in zip(b1, b2):
+        np.testing.assert_array_equal(x, y)
+    obs = rng.uniform(-1, 1, (5, 3)).astype(np.float32)
+    np.testing.assert_array_equal(agent.act(obs, deterministic=True),
+                                  agent2.act(obs, deterministic=True))
+    torch.manual_seed(1)  # the policy's noise comes from torch's global generator
+    l1 = agent.update(b1)
+    torch.manual_seed(1)
+    l2 = agent2.update(b2)  # optimizer state came along too
+    assert l1 == pytest.approx(l2, rel=1e-5)
+
+
+def _train(out, *extra, **kwargs):
+    return subprocess.run([sys.executable, "-m", "harl_aim.cli", "train", "--out", str(out),
+                           *TINY, *extra], capture_output=True, text=True, **kwargs)
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_kill_9_then_resume_ends_with_all_epochs(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "harl_aim.cli", "train", "--out", str(out),
+                             "--epochs", "3", *TINY], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    deadline = time.time() + 240
+    log = out / "train.csv"
+    while time.time() < deadline and not (log.is_file() and
+                                          len(log.read_text().splitlines()) >= 2):
+        assert proc.poll() is None, proc.stdout.read()
+        time.sleep(0.2)
+    time.sleep(1.0)  # into epoch 2
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = len(log.read_text().splitlines()) - 1
+    assert 1 <= done_before < 3
+    res = _train(out, "--epochs", "3", "--resume", timeout=300)
+    assert res.returncode == 0, res.stderr
+    rows = [line.split(",")[0] for line in log.read_text().splitlines()[1:]]
+    assert rows == ["1", "2", "3"]
+    assert "3 epochs" in res.stdout
+    for name in ("best.pt", "policy.pt", "checkpoints/last.pt"):
+        assert (out / name).is_file()
+    assert not list(out.rglob("*.tmp"))
+    # the resumed run's policy evaluates like any method
+    ev = subprocess.run([sys.executable, "-m", "harl_aim.cli", "evaluate", "--method", "harl",
+                         "--checkpoint", str(out / "best.pt"), "--flow", "900", "--hv-share",
+                         "0.5", "--duration", "20", "--warmup", "10", "--out",
+                         str(tmp_path / "ev")], capture_output=True, text=True, timeout=120)
+    assert ev.returncode == 0, ev.stderr
+    assert "| harl |" in ev.stdout
+
+
+@pytest.mark.sumo
+def test_bad_checkpoints_and_resumes_fail_in_one_line(tmp_path):
+    out = tmp_path / "run"
+    res = _train(out, "--epochs", "1", "--episode-length", "2", timeout=120)
+    assert res.returncode == 0, res.stderr
+    last = out / "checkpoints" / "last.pt"
+
+    def fails(res, says):
+        assert res.returncode == 2, res.stderr
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and says in lines[0], res.stderr
+
+    fails(_train(out, "--epochs", "2", "--episode-length", "2"), "already holds a training run")
+    fails(_train(out, "--epochs", "2", "--episode-length", "2", "--resume", "--lr", "0.01"),
+          "other settings (sac.lr)")
+    fails(_train(tmp_path / "none", "--resume"), "no checkpoint")
+    last.write_bytes(last.read_bytes()[: last.stat().st_size // 2])
+    fails(_train(out, "--epochs", "2", "--episode-length", "2", "--resume"), "corrupt")
+    ev = [sys.executable, "-m", "harl_aim.cli", "evaluate", "--duration", "5",
+          "--out", str(tmp_path / "ev")]
+    bad = tmp_path / "bad.pt"
+    bad.write_text("not a checkpoint")
+    fails(subprocess.run([*ev, "--method", "harl", "--checkpoint", str(bad)],
+                         capture_output=True, text=True), "corrupt")
+    torch.save({"format": 1, "method": "harl"}, bad)
+    fails(subprocess.run([*ev, "--method", "sac", "--checkpoint", str(bad)],
+                         capture_output=True, text=True), "not 'sac'")
+    fails(subprocess.run([*ev, "--method", "harl", "--checkpoint", str(bad)],
+                         capture_output=True, text=True), "no usable actor")
+    fails(subprocess.run([*ev, "--method", "lqf", "--checkpoint", str(out / "policy.pt")],
+                         capture_output=True, text=True), "learned methods only")
+    assert not (tmp_path / "ev").exists()
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("method", ["harl", "sac"])
+def test_evaluation_drives_exactly_as_training(tmp_path, method):
+    """The controller of a learned method, inside `run_scenario`, takes the same decisions at
+    the same times as the training core does with the same deterministic policy."""
+    from harl_aim.control import make_controller
+    from harl_aim.evaluate import RunConfig, run_scenario
+    from harl_aim.metrics import Recorder
+    from harl_aim.rl import checkpoint
+    from harl_aim.rl.checkpoint import METHOD_AGENTS, action_bounds
+    from harl_aim.rl.hierarchical import CORES, obs_dims
+    from harl_aim.scenario import ScenarioConfig, build_scenario
+
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.5), tmp_path / "sc", end_time=61.0,
+                        seed=3)
+    dims = obs_dims(method, sc)
+    actors = {}
+    for a in METHOD_AGENTS[method]:
+        low, high = action_bounds(a)
+        actors[a] = SAC(dims[a], np.array([low]), np.array([high]), SACConfig(hidden=32),
+                        seed=a).actor
+    path = tmp_path / "policy.pt"
+    checkpoint.save(path, checkpoint.policy_data(method, actors, dims, 32, {}))
+    run = RunConfig(method=method, duration=50.0, warmup=10.0)
+    evaluated = run_scenario(sc, make_controller(method, str(path)), run)
+
+    policy = checkpoint.load_policy(path, method)
+    core = CORES[method](sc, end_time=run.end_time)
+    trained = Recorder(len(sc.demand), sc.net.path_lengths, sc.step_length)
+    core.reset(0.0, recorder=trained)
+    while core.time < run.end_time - 1e-9:
+        upper = {a: policy.act(a, b.obs) for a, b in core.upper_batches().items()}
+        core.step({a: policy.act(a, b.obs) for a, b in core.lower_batches(upper).items()})
+    core.close()
+    assert np.isfinite(evaluated.t_exit).sum() >= 10
+    np.testing.assert_array_equal(evaluated.t_exit, trained.t_exit)
+    np.testing.assert_array_equal(evaluated.collided, trained.collided)
