@@ -12,10 +12,13 @@ from pathlib import Path
 from harl_aim.config import add_arguments, from_args, override
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
+from harl_aim.io import atomic_write_text
 from harl_aim.rl.hierarchical import TrainConfig
 from harl_aim.rl.sac import SACConfig
 from harl_aim.scenario import ScenarioConfig, build_scenario
 
+REPRODUCED = ["fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "sac", "harl", "reservation"]
+"""The paper's six methods, in its tables' order, and our stronger reservation baseline."""
 SCENARIO_FLAGS = ["flow", "hv_share", "turn_share", "approach_length", "exit_length",
                   "lane_width", "speed_limit"]
 
@@ -74,6 +77,40 @@ def _parser() -> argparse.ArgumentParser:
     add_arguments(tr, SACConfig, [f.name for f in dataclasses.fields(SACConfig)])
     add_arguments(tr, ScenarioConfig, SCENARIO_FLAGS)
 
+    rp = sub.add_parser("reproduce", help="the paper's Tables 4-6 and figures: every method x "
+                        "flow x seed on Ray, ours beside the paper's")
+    rp.add_argument("--out", type=Path, required=True, help="folder for runs, tables and plots")
+    mode = rp.add_mutually_exclusive_group()
+    mode.add_argument("--pretrained", action="store_true",
+                      help="evaluate the shipped harl and sac policies (the default)")
+    mode.add_argument("--train", action="store_true", help="train harl and sac first "
+                      "(OUT/train/METHOD, resumable), then evaluate those policies")
+    rp.add_argument("--flows", default="450,900,1200", help="comma-separated flows [veh/lane/h]")
+    rp.add_argument("--seeds", type=int, default=3, help="seeds 1..N per method and flow")
+    rp.add_argument("--hv-shares", default="0.8,0.2", help="HV shares to run: the paper's "
+                    "literal 0.8 and the other reading, a CAV share of 0.8")
+    rp.add_argument("--train-flow", type=float, default=900.0,
+                    help="flow the policies are trained at with --train [veh/lane/h]")
+    rp.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                    help="CPUs of the local Ray cluster (default: all)")
+    rp.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_arguments(rp, RunConfig, ["duration", "warmup", "step_length"])
+    add_arguments(rp, TrainConfig, ["epochs", "episode_length"])
+
+    sw = sub.add_parser("sweep", help="methods against the share of HVs at one flow, and a plot")
+    sw.add_argument("--out", type=Path, required=True, help="folder for runs, tables and plot")
+    sw.add_argument("--hv-share", dest="hv_shares", default="0,0.2,0.5,0.8,1",
+                    help="comma-separated HV shares")
+    sw.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h]")
+    sw.add_argument("--methods", default=",".join(REPRODUCED), help="comma-separated methods")
+    sw.add_argument("--seeds", type=int, default=3, help="seeds 1..N per method and share")
+    sw.add_argument("--checkpoint", action="append", default=[], metavar="METHOD=PATH",
+                    help="policy of a learned method instead of the shipped one (repeatable)")
+    sw.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                    help="CPUs of the local Ray cluster (default: all)")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_arguments(sw, RunConfig, ["duration", "warmup", "step_length"])
+
     pt = sub.add_parser("plot-training", help="training curves of `harl-aim train` folders")
     pt.add_argument("runs", type=Path, nargs="+", help="folders written by `harl-aim train`")
     pt.add_argument("--out", type=Path, required=True, help="image file (.png, .pdf, .svg)")
@@ -116,14 +153,12 @@ def _list(text: str, kind: type, flag: str) -> list:
                          f"(got {text!r})") from None
 
 
-def _cmd_compare(ns: argparse.Namespace) -> int:
-    from harl_aim import compare
+def _checkpoints(items: list[str], methods: list[str]) -> dict[str, str]:
+    """--checkpoint METHOD=PATH items; each policy is loaded now, so a bad one fails at once."""
     from harl_aim.control import check_method, make_controller
-    from harl_aim.report.compare_tables import collect, write_tables
 
-    methods = _list(ns.methods, str, "--methods")
     checkpoints = {}
-    for item in ns.checkpoint:
+    for item in items:
         method, sep, path = item.partition("=")
         if not sep or not path or method not in methods:
             raise UsageError(f"--checkpoint must be METHOD=PATH with METHOD one of --methods "
@@ -132,15 +167,26 @@ def _cmd_compare(ns: argparse.Namespace) -> int:
     for m in methods:
         check_method(m)
         make_controller(m, checkpoints.get(m))  # a missing or unreadable policy fails now
+    return checkpoints
+
+
+def _check_grid_flags(ns: argparse.Namespace) -> list[float]:
+    from harl_aim import compare
+
     flows = _list(ns.flows, float, "--flows")
     if ns.seeds < 1:
         raise UsageError(f"--seeds must be >= 1 (got {ns.seeds})")
     if ns.workers < 1:
         raise UsageError(f"--workers must be >= 1 (got {ns.workers})")
-    if ns.address:
+    if getattr(ns, "address", None):
         compare.check_address(ns.address)
-    base_run = from_args(RunConfig, ns)
-    base_scenario = from_args(ScenarioConfig, ns)
+    return flows
+
+
+def _specs(methods: list[str], flows: list[float], seeds: int, base_run: RunConfig,
+           base_scenario: ScenarioConfig, out: Path, checkpoints: dict[str, str]) -> list:
+    from harl_aim import compare
+
     specs = []
     for flow in flows:
         try:
@@ -148,21 +194,31 @@ def _cmd_compare(ns: argparse.Namespace) -> int:
         except UsageError as exc:
             raise UsageError(str(exc).replace("--flow ", "--flows: each flow ", 1)) from None
         for method in methods:
-            for seed in range(1, ns.seeds + 1):
+            for seed in range(1, seeds + 1):
                 specs.append(compare.RunSpec(
                     method, flow, seed, override(base_run, method=method, seed=seed), scenario,
-                    compare.run_folder(ns.out, method, flow, seed), checkpoints.get(method)))
-    compare.remove_scratch(ns.out)
+                    compare.run_folder(out, method, flow, seed), checkpoints.get(method)))
+    return specs
+
+
+def _run_specs(specs: list, outs: list[Path], ns: argparse.Namespace) -> int | None:
+    """Run the incomplete specs on Ray; 130 when interrupted, 1 when a run failed, else None."""
+    from harl_aim import compare
+
+    for out in outs:
+        compare.remove_scratch(out)
     todo = [s for s in specs if not compare.is_complete(s)]
+    address = getattr(ns, "address", None)
     print(f"{len(specs)} runs: {len(specs) - len(todo)} already complete, {len(todo)} to run "
-          f"on {'Ray at ' + ns.address if ns.address else f'{ns.workers} local worker(s)'}",
+          f"on {'Ray at ' + address if address else f'{ns.workers} local worker(s)'}",
           flush=True)
     started = time.perf_counter()
     try:
-        results = compare.run_all(todo, ns.workers, ns.address, progress=not ns.no_progress) \
+        results = compare.run_all(todo, ns.workers, address, progress=not ns.no_progress) \
             if todo else []
     except KeyboardInterrupt:
-        compare.remove_scratch(ns.out)
+        for out in outs:
+            compare.remove_scratch(out)
         done = sum(compare.is_complete(s) for s in specs)
         print(f"harl-aim: interrupted; {done} of {len(specs)} runs are complete, "
               "the same command continues", file=sys.stderr)
@@ -170,13 +226,174 @@ def _cmd_compare(ns: argparse.Namespace) -> int:
     failed = [r for r in results if not r["ok"]]
     for r in failed:
         print(f"failed: {r['label']} (see {r['log']})", file=sys.stderr)
+    print(f"{len(results)} runs in {time.perf_counter() - started:.0f} s wall", flush=True)
+    return 1 if failed else None
+
+
+def _cmd_compare(ns: argparse.Namespace) -> int:
+    from harl_aim import compare
+    from harl_aim.report.compare_tables import collect, write_tables
+
+    methods = _list(ns.methods, str, "--methods")
+    checkpoints = _checkpoints(ns.checkpoint, methods)
+    flows = _check_grid_flags(ns)
+    specs = _specs(methods, flows, ns.seeds, from_args(RunConfig, ns),
+                   from_args(ScenarioConfig, ns), ns.out, checkpoints)
+    rc = _run_specs(specs, [ns.out], ns)
+    if rc == 130:
+        return rc
     complete = [(s.method, s.flow, s.seed, s.folder) for s in specs if compare.is_complete(s)]
     tables = write_tables(ns.out / "tables", collect(complete), ns.seeds)
     for path in tables:
         print("\n" + path.read_text(), end="")
-    print(f"\n{len(results)} runs in {time.perf_counter() - started:.0f} s wall; tables (md, csv, "
-          f"tex) in {ns.out / 'tables'}; per-run logs in {ns.out / 'runs'}")
-    return 1 if failed else 0
+    print(f"\ntables (md, csv, tex) in {ns.out / 'tables'}; per-run logs in {ns.out / 'runs'}")
+    return rc or 0
+
+
+def _shares(text: str, flag: str) -> list[float]:
+    shares = _list(text, float, flag)
+    for h in shares:
+        if not 0.0 <= h <= 1.0:
+            raise UsageError(f"{flag}: each share must be in [0, 1] (got {h:g})")
+    return shares
+
+
+def _cmd_reproduce(ns: argparse.Namespace) -> int:
+    from harl_aim import compare
+    from harl_aim.control import learned_methods
+    from harl_aim.control.learned import shipped_policy
+    from harl_aim.report.compare_tables import collect, write_tables
+    from harl_aim.report.paper import write_paper_tables
+    from harl_aim.report.plots import plot_bars, plot_training
+    from harl_aim.rl.hierarchical import train, trained_policy
+
+    flows = _check_grid_flags(ns)
+    shares = _shares(ns.hv_shares, "--hv-shares")
+    base_run = from_args(RunConfig, ns)
+    train_runs: dict[float, dict[str, Path]] = {}
+    if ns.train:
+        cfg = from_args(TrainConfig, ns)
+        for h in shares:
+            for method in learned_methods():
+                folder = ns.out / "train" / f"{method}-hv{h:g}"
+                print(f"training {method} at {ns.train_flow:g} veh/lane/h, HV share {h:g} "
+                      f"-> {folder}", flush=True)
+                train(override(cfg, method=method),
+                      ScenarioConfig(flow=ns.train_flow, hv_share=h), SACConfig(), folder,
+                      resume=(folder / "checkpoints" / "last.pt").exists(),
+                      progress=not ns.no_progress)
+                train_runs.setdefault(h, {})[method] = folder
+    specs, outs = [], []
+    checkpoints_of: dict[float, dict[str, str]] = {}
+    for h in shares:
+        checkpoints_of[h] = checkpoints = {m: str(trained_policy(folder))
+                                           for m, folder in train_runs.get(h, {}).items()}
+        _checkpoints([f"{m}={p}" for m, p in checkpoints.items()], REPRODUCED)
+        outs.append(ns.out / f"hv{h:g}")
+        specs += _specs(REPRODUCED, flows, ns.seeds, base_run, ScenarioConfig(hv_share=h),
+                        outs[-1], checkpoints)
+    rc = _run_specs(specs, outs, ns)
+    if rc == 130:
+        return rc
+    pages = ["# Reproduction of the paper's Tables 4-6", "",
+             f"`harl-aim reproduce {'--train' if ns.train else '--pretrained'}`: "
+             f"{len(REPRODUCED)} methods x {len(flows)} flows x {ns.seeds} seeds, "
+             f"{base_run.duration:g} s measured after {base_run.warmup:g} s warm-up, for each "
+             f"HV share in {', '.join(f'{h:g}' for h in shares)}.", ""]
+    for h, out in zip(shares, outs):
+        mine = [s for s in specs if s.scenario.hv_share == h and compare.is_complete(s)]
+        results = collect([(s.method, s.flow, s.seed, s.folder) for s in mine])
+        write_tables(out / "tables", results, ns.seeds)
+        pages.append(f"## HV share {h:g}\n")
+        for path in write_paper_tables(out / "tables", results, ns.seeds, h):
+            pages.append(path.read_text())
+        bars = plot_bars(results, ns.out / "plots" / f"bars-hv{h:g}.png",
+                         f"HV share {h:g}: mean and 95 % CI over {ns.seeds} seeds")
+        pages.append(f"![C, t_cross and F per method and flow](plots/{bars.name})\n")
+        for path in _trace_plots(ns.out, base_run, h, flows, checkpoints_of.get(h, {})):
+            pages.append(f"![{path.stem}](plots/{path.name})\n")
+    # training curves: of the runs just trained, or the logs shipped beside the policies
+    runs = [p for by in train_runs.values() for p in by.values()] or \
+        [p.parent for m in learned_methods() if (p := shipped_policy(m)).is_file()
+         and (p.parent / "train.csv").is_file()]
+    if runs:
+        curves = plot_training(runs, ns.out / "plots" / "training.png")
+        pages.append(f"## Training\n\n![training curves](plots/{curves.name})\n")
+    atomic_write_text(ns.out / "results.md", "\n".join(pages))
+    print(f"tables (md, csv, tex): {', '.join(str(o / 'tables') for o in outs)}\n"
+          f"plots: {ns.out / 'plots'}\nall in one page: {ns.out / 'results.md'}")
+    return rc or 0
+
+
+TRACED = ("harl", "reservation")
+"""Methods whose trajectories `reproduce` draws: HARL and the strongest classical baseline."""
+TRACE_WINDOW = 120.0
+"""Traced simulated time after the warm-up [s]."""
+
+
+def _trace_plots(out: Path, base_run: RunConfig, hv_share: float, flows: list[float],
+                 checkpoints: dict[str, str]) -> list[Path]:
+    """One traced run per TRACED method at the middle flow, seed 1, and its two figures."""
+    from harl_aim import compare
+    from harl_aim.metrics.trace import Trace, read_trace
+    from harl_aim.report.plots import plot_conflict_occupancy, plot_time_space
+    from harl_aim.scenario import build_scenario
+
+    flow = sorted(flows)[len(flows) // 2]
+    figures = []
+    for method in TRACED:
+        folder = out / f"hv{hv_share:g}" / "trace" / method
+        run = override(base_run, method=method, seed=1, duration=TRACE_WINDOW)
+        scenario_cfg = ScenarioConfig(flow=flow, hv_share=hv_share)
+        spec = compare.RunSpec(method, flow, 1, run, scenario_cfg, folder, checkpoints.get(method))
+        if not (compare.is_complete(spec) and (folder / "trace.csv").is_file()):
+            evaluate(run, scenario_cfg, folder, checkpoint=checkpoints.get(method),
+                     trace=Trace(run.warmup, run.end_time))
+        scenario = build_scenario(scenario_cfg, folder / "scenario", end_time=run.end_time,
+                                  seed=1, step_length=run.step_length)
+        trace = read_trace(folder / "trace.csv")
+        label = f"{method}, {flow:g} veh/lane/h, HV share {hv_share:g}, seed 1"
+        stem = f"{method}-hv{hv_share:g}-flow{flow:g}"
+        figures.append(plot_time_space(trace, scenario.net,
+                                       out / "plots" / f"time-space-{stem}.png",
+                                       f"time-space diagram, one approach: {label}"))
+        figures.append(plot_conflict_occupancy(
+            trace, scenario.conflicts, scenario.vehicles.length,
+            out / "plots" / f"conflicts-{stem}.png", f"conflict-point occupancy: {label}"))
+    return figures
+
+
+def _cmd_sweep(ns: argparse.Namespace) -> int:
+    from harl_aim import compare
+    from harl_aim.report.compare_tables import collect, write_tables
+    from harl_aim.report.plots import plot_sweep
+
+    methods = _list(ns.methods, str, "--methods")
+    checkpoints = _checkpoints(ns.checkpoint, methods)
+    ns.flows = f"{ns.flow:g}"
+    _check_grid_flags(ns)
+    shares = _shares(ns.hv_shares, "--hv-share")
+    base_run = from_args(RunConfig, ns)
+    specs, outs = [], []
+    for h in shares:
+        outs.append(ns.out / f"hv{h:g}")
+        specs += _specs(methods, [ns.flow], ns.seeds, base_run, ScenarioConfig(hv_share=h),
+                        outs[-1], checkpoints)
+    rc = _run_specs(specs, outs, ns)
+    if rc == 130:
+        return rc
+    by_share = {}
+    for h, out in zip(shares, outs):
+        done = [(s.method, s.flow, s.seed, s.folder) for s in specs
+                if s.scenario.hv_share == h and compare.is_complete(s)]
+        results = collect(done)
+        write_tables(out / "tables", results, ns.seeds)
+        by_share[h] = results.get(ns.flow, {})
+        print(f"\nHV share {h:g}:\n" + "".join(p.read_text() for p in sorted(
+            (out / "tables").glob("flow*.md"))), end="")
+    plot = plot_sweep(by_share, ns.flow, ns.out / f"sweep-flow{ns.flow:g}.png")
+    print(f"\nplot: {plot}")
+    return rc or 0
 
 
 def _cmd_train(ns: argparse.Namespace) -> None:
@@ -207,6 +424,10 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_compare(ns)
         elif ns.command == "train":
             _cmd_train(ns)
+        elif ns.command == "reproduce":
+            return _cmd_reproduce(ns)
+        elif ns.command == "sweep":
+            return _cmd_sweep(ns)
         elif ns.command == "plot-training":
             from harl_aim.report.plots import plot_training
 

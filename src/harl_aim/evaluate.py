@@ -12,6 +12,7 @@ from harl_aim.control.learned import policy_identity
 from harl_aim.io import atomic_write_json, atomic_write_text
 from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
+from harl_aim.metrics.trace import Trace
 from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
 from harl_aim.sim.simulation import Simulation
 from harl_aim.sim.snapshot import Snapshot
@@ -40,8 +41,10 @@ class RunConfig:
 
 def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
                  gui: bool = False, backend: str | None = None, read_fuel_everywhere: bool = False,
-                 extra_options: dict[str, str] | None = None) -> Recorder:
-    """Simulate `scenario` to its end under `controller`; returns the per-vehicle records."""
+                 extra_options: dict[str, str] | None = None, trace: Trace | None = None
+                 ) -> Recorder:
+    """Simulate `scenario` to its end under `controller`; returns the per-vehicle records.
+    A `trace` also keeps every vehicle's trajectory over its window."""
     rec = Recorder(len(scenario.demand), scenario.net.path_lengths, run.step_length,
                    run.window_start)
     sim = Simulation(scenario, signalized=controller.signalized, gui=gui, backend=backend,
@@ -51,7 +54,9 @@ def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
         controller.reset(scenario, sim.signal_links)
         n_steps = round(run.end_time / run.step_length)
         for _ in range(n_steps):
-            control_step(sim, controller, rec)
+            snap = control_step(sim, controller, rec)
+            if trace is not None:
+                trace.update(snap)
     rec.set_time_loss(sim.trip_time_loss())
     return rec
 
@@ -71,15 +76,19 @@ def control_step(sim: Simulation, controller: Controller, rec: Recorder) -> Snap
 
 
 def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
-             net_file: Path | None = None, checkpoint: str | None = None) -> Summary:
+             net_file: Path | None = None, checkpoint: str | None = None,
+             trace: Trace | None = None) -> Summary:
     """Evaluate one method once and write vehicles.csv, metrics.json and config.json to `out`;
-    `checkpoint` is the policy of a learned method (default: the shipped one)."""
+    `checkpoint` is the policy of a learned method (default: the shipped one); with a `trace`,
+    also trace.csv."""
     # an unknown name or an unreadable policy fails before anything is written
     controller = make_controller(run.method, checkpoint)
     out = Path(out)
     scenario = build_scenario(scenario_cfg, out / "scenario", end_time=run.end_time,
                               seed=run.seed, step_length=run.step_length, net_file=net_file)
-    rec = run_scenario(scenario, controller, run, gui=gui)
+    rec = run_scenario(scenario, controller, run, gui=gui, trace=trace)
+    if trace is not None:
+        trace.write(out / "trace.csv")
     summary = summarize(rec, run.warmup, run.end_time)
     demand = scenario.demand
     atomic_write_text(out / "vehicles.csv", vehicles_csv(rec, demand.movement, demand.is_hv,

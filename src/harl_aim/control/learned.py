@@ -4,7 +4,7 @@ per-role interface it was trained on, so evaluation sees exactly the training's 
 
 Decisions are taken every 0.5 s (every 5 SUMO steps of 0.1 s); the speeds set at a decision
 hold until the next. By default a method uses the policy shipped in the package
-(`harl_aim/policies/METHOD.pt`); `checkpoint` names any other policy file or checkpoint.
+(`harl_aim/policies/METHOD/policy.pt`); `checkpoint` names any other policy file or checkpoint.
 """
 
 from __future__ import annotations
@@ -25,7 +25,8 @@ SHIPPED = Path(__file__).resolve().parent.parent / "policies"
 
 
 def shipped_policy(method: str) -> Path:
-    return SHIPPED / f"{method}.pt"
+    """The shipped policy of a learned method; its training log lies beside it."""
+    return SHIPPED / method / "policy.pt"
 
 
 def policy_identity(method: str, checkpoint: str | None) -> dict[str, str] | None:

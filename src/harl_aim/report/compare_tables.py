@@ -23,11 +23,11 @@ def collect(runs: list[tuple[str, float, int, Path]]) -> dict[float, dict[str, l
     return out
 
 
-def _cells(rows: list[dict]) -> list[tuple[float, float]]:
+def cells(rows: list[dict]) -> list[tuple[float, float]]:
     return [mean_ci([r[attr] for r in rows]) for _, attr, _ in COLUMNS]
 
 
-def _fmt(mean: float, half: float, fmt: str, pm: str) -> str:
+def fmt_cell(mean: float, half: float, fmt: str, pm: str) -> str:
     f = fmt.replace(":d", ":.0f")
     text = f.format(mean) if mean == mean else "n/a"
     return text if half != half else f"{text}{pm}{f.format(half)}"
@@ -38,8 +38,8 @@ def markdown(flow: float, by_method: dict[str, list[dict]], n_seeds: int) -> str
     lines = [f"Flow {flow:g} veh/lane/h, mean ± 95 % CI over {n_seeds} seeds", "",
              "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for method, rows in by_method.items():
-        cells = [_fmt(m, h, fmt, " ± ") for (m, h), (_, _, fmt) in zip(_cells(rows), COLUMNS)]
-        lines.append("| " + " | ".join([method, *cells]) + " |")
+        row = [fmt_cell(m, h, fmt, " ± ") for (m, h), (_, _, fmt) in zip(cells(rows), COLUMNS)]
+        lines.append("| " + " | ".join([method, *row]) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -50,7 +50,7 @@ def csv_text(flow: float, by_method: dict[str, list[dict]]) -> str:
                 *(x for _, attr, _ in COLUMNS for x in (attr, f"{attr}_ci95"))])
     for method, rows in by_method.items():
         w.writerow([f"{flow:g}", method, len(rows),
-                    *(f"{v:.6g}" for pair in _cells(rows) for v in pair)])
+                    *(f"{v:.6g}" for pair in cells(rows) for v in pair)])
     return out.getvalue()
 
 
@@ -60,8 +60,9 @@ def latex(flow: float, by_method: dict[str, list[dict]], n_seeds: int) -> str:
     head = " & ".join(["Method", *(names.get(n, n) for n, _, _ in COLUMNS)])
     body = []
     for method, rows in by_method.items():
-        cells = [_fmt(m, h, fmt, r" $\pm$ ") for (m, h), (_, _, fmt) in zip(_cells(rows), COLUMNS)]
-        body.append(" & ".join([method.replace("_", r"\_"), *cells]) + r" \\")
+        row = [fmt_cell(m, h, fmt, r" $\pm$ ")
+               for (m, h), (_, _, fmt) in zip(cells(rows), COLUMNS)]
+        body.append(" & ".join([method.replace("_", r"\_"), *row]) + r" \\")
     return "\n".join([
         r"\begin{table}[h]", r"\centering",
         rf"\caption{{Flow {flow:g} veh/lane/h, mean $\pm$ 95\,\% CI over {n_seeds} seeds}}",

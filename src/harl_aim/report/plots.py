@@ -1,5 +1,6 @@
 """Figures drawn from saved records only (never from a live run): training curves from the
-`train.csv` of `harl-aim train`."""
+`train.csv` of `harl-aim train`, bars of a comparison and the HV-share sweep from each run's
+metrics.json, and time-space diagrams and conflict-point occupancy from a run's trace.csv."""
 
 from __future__ import annotations
 
@@ -7,8 +8,12 @@ import csv
 import math
 from pathlib import Path
 
+import numpy as np
+
 from harl_aim.errors import UsageError
 from harl_aim.io import atomic_write_with
+from harl_aim.scenario.conflicts import ConflictPoints
+from harl_aim.scenario.netfile import NetFile
 
 
 def read_training_log(run: Path) -> tuple[str, list[dict[str, float]]]:
@@ -53,8 +58,149 @@ def plot_training(runs: list[Path], out: Path) -> Path:
         ax.legend(fontsize=7)
     axes[0].set_yscale("symlog", linthresh=100)
     fig.tight_layout()
+    return _save(fig, out)
+
+
+BAR_METRICS = (("collisions_per_hour", "C [1/h]"), ("t_cross_mean", "t_cross [s]"),
+               ("fuel_ml_per_vehicle", "F [ml/veh]"))
+
+
+def plot_bars(results: dict[float, dict[str, list[dict]]], out: Path, title: str = "") -> Path:
+    """Bars of C, t_cross and F per method (colour) and flow (group), mean over seeds with the
+    95 % CI as error bars; `results` as `compare_tables.collect` returns it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from harl_aim.report.stats import mean_ci
+
+    flows = sorted(results)
+    methods = list(dict.fromkeys(m for f in flows for m in results[f]))
+    fig, axes = plt.subplots(1, len(BAR_METRICS), figsize=(15, 4.2))
+    width = 0.8 / max(len(methods), 1)
+    for ax, (attr, label) in zip(axes, BAR_METRICS):
+        for i, method in enumerate(methods):
+            stats = [mean_ci([r[attr] for r in results[f].get(method, [])]) for f in flows]
+            means = [m for m, _ in stats]
+            errors = [0.0 if h != h else h for _, h in stats]
+            ax.bar(np.arange(len(flows)) + (i - (len(methods) - 1) / 2) * width, means, width,
+                   yerr=errors, capsize=2, label=method)
+        ax.set_xticks(np.arange(len(flows)), [f"{f:g}" for f in flows])
+        ax.set_xlabel("flow [veh/lane/h]")
+        ax.set_title(label)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plot_sweep(results: dict[float, dict[str, list[dict]]], flow: float, out: Path) -> Path:
+    """C, t_cross and F against the share of CAVs (1 - HV share), one line per method;
+    `results` maps HV share -> method -> the metrics of each seed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from harl_aim.report.stats import mean_ci
+
+    shares = sorted(results)
+    methods = list(dict.fromkeys(m for h in shares for m in results[h]))
+    fig, axes = plt.subplots(1, len(BAR_METRICS), figsize=(15, 4.2))
+    for ax, (attr, label) in zip(axes, BAR_METRICS):
+        for method in methods:
+            xs = [1 - h for h in shares if method in results[h]]
+            stats = [mean_ci([r[attr] for r in results[h][method]]) for h in shares
+                     if method in results[h]]
+            ax.errorbar(xs, [m for m, _ in stats], yerr=[0 if e != e else e for _, e in stats],
+                        marker="o", capsize=2, label=method)
+        ax.set_xlabel("share of CAVs")
+        ax.set_title(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{flow:g} veh/lane/h, mean and 95 % CI over seeds")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _save(fig, out: Path) -> Path:
+    import matplotlib.pyplot as plt
+
     out = Path(out)
     atomic_write_with(out, lambda tmp: fig.savefig(tmp, format=out.suffix.lstrip(".") or "png",
                                                    dpi=110))
     plt.close(fig)
     return out
+
+
+def plot_time_space(trace: np.ndarray, net: NetFile, out: Path, title: str = "") -> Path:
+    """Distance to the stop line against time of every vehicle that enters the junction from
+    the first approach (CAVs in colour, HVs grey); below 0 the vehicle is in the junction.
+    `trace` is `metrics.trace.read_trace`'s array."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    approach = net.movements[0].from_edge
+    mine = [m.index for m in net.movements if m.from_edge == approach]
+    rows = trace[np.isin(trace[:, 2], mine)]
+    fig, ax = plt.subplots(figsize=(10, 5))
+    for k in np.unique(rows[:, 1]):
+        r = rows[rows[:, 1] == k]
+        hv = bool(r[0, 5])
+        ax.plot(r[:, 0], r[:, 3], lw=0.8, color="0.6" if hv else "tab:blue",
+                alpha=0.8 if hv else 1.0)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.plot([], [], color="tab:blue", label="CAV")
+    ax.plot([], [], color="0.6", label="HV")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("distance to the stop line [m]")
+    ax.set_ylim(-30, 160)
+    ax.set_title(title or f"time-space diagram of approach {approach}")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def conflict_occupancy(trace: np.ndarray, conflicts: ConflictPoints,
+                       vehicle_length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times (T,) and the number of vehicles (P, T) whose body covers each conflict point: a
+    vehicle of movement m covers point p while its front is past p and its rear is not."""
+    times = np.unique(trace[:, 0])
+    t_col = np.searchsorted(times, trace[:, 0])
+    past = -trace[:, 3]  # distance past the stop line along the path [m]
+    count = np.zeros((conflicts.count, len(times)), dtype=np.int64)
+    s = conflicts.distance[trace[:, 2].astype(int)]  # (rows, P)
+    covers = (past[:, None] >= s) & (past[:, None] - vehicle_length <= s)
+    rows, points = np.nonzero(covers)
+    np.add.at(count, (points, t_col[rows]), 1)
+    return times, count
+
+
+def plot_conflict_occupancy(trace: np.ndarray, conflicts: ConflictPoints,
+                            vehicle_length: float, out: Path, title: str = "") -> Path:
+    """Which conflict points are covered over time: one row per point, white when free, blue
+    when one vehicle covers it, red when two or more do (a conflict in space and time)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    times, count = conflict_occupancy(trace, conflicts, vehicle_length)
+    fig, ax = plt.subplots(figsize=(10, 5))
+    extent = (times[0], times[-1], conflicts.count - 0.5, -0.5) if len(times) else None
+    ax.imshow(np.minimum(count, 2), aspect="auto", interpolation="nearest", extent=extent,
+              cmap=ListedColormap(["white", "tab:blue", "tab:red"]), vmin=0, vmax=2)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("conflict point")
+    shared = int((count >= 2).any(axis=0).sum())
+    ax.set_title(f"{title or 'occupancy of the conflict points'}\n"
+                 f"steps with a point covered by two vehicles (red): {shared}", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out)

@@ -371,3 +371,10 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
     finally:
         writer.close()
     return trainer
+
+
+def trained_policy(out: Path) -> Path:
+    """The policy a training folder offers: its best epoch's, or the last epoch's while no
+    epoch has learned yet."""
+    best = Path(out) / "best.pt"
+    return best if best.is_file() else Path(out) / "policy.pt"
