@@ -34,6 +34,26 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, args, says):
     assert not out.exists()
 
 
+@pytest.mark.parametrize(("args", "says"), [
+    (["reproduce", "--hv-shares", "0.8,2"], "--hv-shares: each share must be in [0, 1] (got 2)"),
+    (["reproduce", "--pretrained", "--train"], "not allowed with argument"),
+    (["reproduce", "--seeds", "0"], "--seeds must be >= 1 (got 0)"),
+    (["reproduce", "--epochs", "0"], "--epochs must be in [1, 100000] (got 0)"),
+    (["sweep", "--hv-share", "0,x"], "--hv-share must be a comma-separated list of float"),
+    (["sweep", "--methods", "harl", "--checkpoint", "harl=nope.pt"], "nope.pt does not exist"),
+    (["train", "--method", "ppo"], "--method must be one of harl, sac (got 'ppo')"),
+    (["train", "--batch-size", "0"], "--batch-size must be >= 1 (got 0)"),
+    (["plot-training", "nowhere"], "nowhere/train.csv does not exist"),
+])
+def test_other_commands_bad_input_one_line_exit_2(tmp_path, args, says):
+    out = tmp_path / "out"
+    proc = harl_aim(args[0], "--out", str(out), *args[1:])
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("harl-aim: ") and says in lines[0], lines
+    assert not out.exists()
+
+
 @pytest.mark.sumo
 def test_evaluate_prints_metrics_writes_files_and_repeats_exactly(tmp_path):
     runs = []

@@ -270,9 +270,11 @@ def _cmd_reproduce(ns: argparse.Namespace) -> int:
     flows = _check_grid_flags(ns)
     shares = _shares(ns.hv_shares, "--hv-shares")
     base_run = from_args(RunConfig, ns)
+    cfg = from_args(TrainConfig, ns)
+    if not ns.train:  # the shipped policies must be there before anything runs
+        _checkpoints([], REPRODUCED)
     train_runs: dict[float, dict[str, Path]] = {}
     if ns.train:
-        cfg = from_args(TrainConfig, ns)
         for h in shares:
             for method in learned_methods():
                 folder = ns.out / "train" / f"{method}-hv{h:g}"
@@ -369,10 +371,10 @@ def _cmd_sweep(ns: argparse.Namespace) -> int:
     from harl_aim.report.plots import plot_sweep
 
     methods = _list(ns.methods, str, "--methods")
-    checkpoints = _checkpoints(ns.checkpoint, methods)
     ns.flows = f"{ns.flow:g}"
     _check_grid_flags(ns)
     shares = _shares(ns.hv_shares, "--hv-share")
+    checkpoints = _checkpoints(ns.checkpoint, methods)
     base_run = from_args(RunConfig, ns)
     specs, outs = [], []
     for h in shares:

@@ -1,0 +1,81 @@
+"""Reports drawn from saved records: the paper's tables beside ours, conflict-point occupancy
+from a trace, and the figures (written atomically, readable PNGs)."""
+
+import numpy as np
+import pytest
+
+from harl_aim.report import paper
+from harl_aim.report.plots import conflict_occupancy, plot_bars, plot_sweep, plot_training
+from harl_aim.rl.hierarchical import history_csv
+from harl_aim.scenario import ScenarioConfig, build_scenario
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _metrics(c, t):
+    return {"collisions_per_hour": c, "t_cross_mean": t, "t_cross_std": 1.0,
+            "fuel_ml_per_vehicle": 10.0, "throughput_veh_per_hour": 3000.0,
+            "time_loss_mean": 5.0, "backlog": 0}
+
+
+def test_paper_tables_put_the_papers_figures_beside_ours(tmp_path):
+    results = {1200.0: {"harl": [_metrics(0, 9.0), _metrics(6, 11.0)],
+                        "reservation": [_metrics(0, 70.0)] * 2}}
+    (md,) = paper.write_paper_tables(tmp_path, results, 2, 0.8)
+    text = md.read_text()
+    assert "the paper's Table 6" in text and "HV share 0.8" in text
+    harl = next(line for line in text.splitlines() if line.startswith("| harl |"))
+    # paper C 11 beside ours 3.0 ± CI, paper t_cross 8.69 beside ours 10.00 ± CI
+    cells = [c.strip() for c in harl.strip("|").split("|")]
+    assert cells[1] == "11.0" and cells[2].startswith("3.0 ± ")
+    assert cells[3] == "8.69" and cells[4].startswith("10.00 ± ")
+    reservation = next(line for line in text.splitlines() if line.startswith("| reservation"))
+    assert reservation.split("|")[2].strip() == "-"  # not in the paper
+    csv_text = (tmp_path / "paper_flow1200.csv").read_text().splitlines()
+    assert csv_text[1].startswith("1200,0.8,harl,2,11,8.69,7.28,16.23,3,")
+    assert r"\begin{tabular}" in (tmp_path / "paper_flow1200.tex").read_text()
+
+
+def test_conflict_occupancy_counts_vehicle_bodies_on_points(tmp_path):
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
+    cp = sc.conflicts
+    p = 0
+    m1, m2 = cp.movements[p]
+    s1, s2 = cp.distance[m1, p], cp.distance[m2, p]
+    length = 5.0
+    # columns: time, vehicle, movement, dist_to_stop, speed, is_hv
+    trace = np.array([
+        [0.0, 1, m1, -(s1 + 1.0), 5, 0],     # front 1 m past the point: covers it
+        [0.0, 2, m2, -(s2 - 0.5), 5, 0],     # front 0.5 m before it: does not
+        [0.1, 1, m1, -(s1 + 4.9), 5, 0],     # rear 0.1 m before the point: still covers
+        [0.1, 2, m2, -(s2 + 0.2), 5, 0],     # front past it: two vehicles on the point
+        [0.2, 1, m1, -(s1 + 5.1), 5, 0],     # rear past the point: free of 1
+        [0.2, 2, m2, -(s2 + 1.0), 5, 1],
+    ])
+    times, count = conflict_occupancy(trace, cp, length)
+    assert times.tolist() == [0.0, 0.1, 0.2]
+    assert count[p].tolist() == [1, 2, 1]
+    # nobody covers a point their movements do not pass
+    others = np.flatnonzero(~np.isin(np.arange(cp.count), np.flatnonzero(
+        ~np.isnan(cp.distance[m1]) | ~np.isnan(cp.distance[m2]))))
+    assert not count[others].any()
+
+
+@pytest.mark.parametrize("draw", ["training", "bars", "sweep"])
+def test_figures_are_written_as_png(tmp_path, draw):
+    out = tmp_path / f"{draw}.png"
+    if draw == "training":
+        rows = [{"epoch": e, "sim_time_s": 600.0 * e, "sim/collisions_per_h": 6.0 / e,
+                 "sim/t_cross_s": 10.0 + e, "train/agent0/episode_reward": -100.0 + e}
+                for e in (1, 2, 3)]
+        run = tmp_path / "run"
+        run.mkdir()
+        (run / "train.csv").write_text(history_csv("sac", rows))
+        plot_training([run], out)
+    elif draw == "bars":
+        plot_bars({450.0: {"a": [_metrics(0, 5)] * 3, "b": [_metrics(2, 9)]}}, out, "t")
+    else:
+        plot_sweep({0.2: {"a": [_metrics(0, 5)] * 2}, 0.8: {"a": [_metrics(1, 7)] * 2}}, 900.0,
+                   out)
+    assert out.read_bytes()[:8] == PNG
+    assert not list(tmp_path.glob(".*.tmp"))
