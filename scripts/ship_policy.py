@@ -1,0 +1,63 @@
+"""Copy a trained policy into the package as the shipped one, with its training log and a
+metadata file: scenario, flow, seed, training budget, commit, and the evaluation figures it
+gave (read from a `harl-aim compare` folder that evaluated it).
+
+    python scripts/ship_policy.py results/train/harl-900 harl --compare results/learning
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from harl_aim.control.learned import shipped_policy
+from harl_aim.io import atomic_write_json
+from harl_aim.rl import checkpoint
+from harl_aim.rl.hierarchical import trained_policy
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("run", type=Path, help="folder written by `harl-aim train`")
+    p.add_argument("method", choices=sorted(checkpoint.METHOD_AGENTS))
+    p.add_argument("--compare", type=Path, help="`harl-aim compare` folder that evaluated it")
+    args = p.parse_args()
+    source = trained_policy(args.run)
+    data = checkpoint.load(source, args.method)
+    info = data["info"]
+    last = checkpoint.load(args.run / "checkpoints" / "last.pt", args.method)
+    wall = sum(row["wall_s"] for row in last["history"])
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                            check=False).stdout.strip()
+    evaluation = {}
+    if args.compare:
+        for metrics in sorted((args.compare / "runs" / args.method).glob("flow*/seed*/"
+                                                                         "metrics.json")):
+            config = json.loads((metrics.parent / "config.json").read_text())
+            if config.get("policy", {}).get("sha256") is None:
+                continue
+            key = f"{metrics.parent.parent.name}/{metrics.parent.name}"
+            evaluation[key] = {"metrics": json.loads(metrics.read_text()),
+                               "policy_sha256": config["policy"]["sha256"]}
+    target = shipped_policy(args.method)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(source, target)
+    shutil.copyfile(args.run / "train.csv", target.parent / "train.csv")
+    atomic_write_json(target.parent / "meta.json", {
+        "method": args.method, "source": str(source), "epoch": info.get("epoch"),
+        "settings": info.get("train") and {k: info[k] for k in ("train", "scenario", "sac")},
+        "training": {"epochs": last["epoch"], "lower_steps": last["decisions"],
+                     "simulated_s": last["epoch"] * info["train"]["episode_length"],
+                     "wall_s": round(wall, 1)},
+        "commit": commit, "evaluation": evaluation})
+    size = sum(f.stat().st_size for f in target.parent.iterdir()) / 1e6
+    print(f"shipped {source} as {target} ({size:.1f} MB with its log and meta.json)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
