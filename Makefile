@@ -14,8 +14,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# every method at 900 veh/lane/h with the shipped policies, 5 simulated minutes after a 2 minute
+# warm-up, seed 1: the table beside the paper's, then the paths of its plots
 demo: $(STAMP)
-	$(BIN)/harl-aim evaluate --method fixed-time --flow 450 --duration 600 --seed 1 --out results/demo
+	$(BIN)/harl-aim reproduce --pretrained --flows 900 --seeds 1 --hv-shares 0.8 \
+	    --duration 300 --warmup 120 --no-progress --out results/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

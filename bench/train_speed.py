@@ -23,7 +23,7 @@ from harl_aim.scenario import ScenarioConfig
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--episode-length", type=float, default=240.0, help="timed simulated time [s]")
+    p.add_argument("--episode-length", type=float, default=600.0, help="controlled simulated time [s]")
     p.add_argument("--method", default="harl", help="harl or sac")
     p.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h]")
     args = p.parse_args()

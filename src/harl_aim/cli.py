@@ -309,6 +309,7 @@ def _cmd_reproduce(ns: argparse.Namespace) -> int:
         pages.append(f"## HV share {h:g}\n")
         for path in write_paper_tables(out / "tables", results, ns.seeds, h):
             pages.append(path.read_text())
+            print("\n" + path.read_text(), end="")
         bars = plot_bars(results, ns.out / "plots" / f"bars-hv{h:g}.png",
                          f"HV share {h:g}: mean and 95 % CI over {ns.seeds} seeds")
         pages.append(f"![C, t_cross and F per method and flow](plots/{bars.name})\n")
@@ -322,8 +323,10 @@ def _cmd_reproduce(ns: argparse.Namespace) -> int:
         curves = plot_training(runs, ns.out / "plots" / "training.png")
         pages.append(f"## Training\n\n![training curves](plots/{curves.name})\n")
     atomic_write_text(ns.out / "results.md", "\n".join(pages))
-    print(f"tables (md, csv, tex): {', '.join(str(o / 'tables') for o in outs)}\n"
-          f"plots: {ns.out / 'plots'}\nall in one page: {ns.out / 'results.md'}")
+    print(f"\ntables (md, csv, tex): {', '.join(str(o / 'tables') for o in outs)}\nplots:")
+    for plot in sorted((ns.out / "plots").glob("*.png")):
+        print(f"  {plot}")
+    print(f"all in one page: {ns.out / 'results.md'}")
     return rc or 0
 
 

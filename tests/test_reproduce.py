@@ -1,0 +1,58 @@
+"""`harl-aim reproduce` and `harl-aim sweep` end to end on tiny settings: every method's row
+beside the paper's, the figures, one page, and a rerun that only redraws."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--flows", "450", "--seeds", "1", "--duration", "10", "--warmup", "5", "--no-progress",
+        "--workers", "2"]
+
+pytestmark = [pytest.mark.sumo, pytest.mark.slow]
+
+
+def harl_aim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harl_aim.cli", *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=900)
+
+
+def test_reproduce_with_training_writes_every_table_and_figure(tmp_path):
+    out = tmp_path / "rp"
+    res = harl_aim("reproduce", "--train", "--epochs", "1", "--episode-length", "5",
+                   "--hv-shares", "0.8", "--out", str(out), *TINY)
+    assert res.returncode == 0, res.stderr
+    table = (out / "hv0.8" / "tables" / "paper_flow450.md").read_text()
+    rows = [line.split("|")[1].strip() for line in table.splitlines() if line.startswith("| ")]
+    assert rows[1:] == ["fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "sac", "harl",
+                        "reservation"]
+    assert "the paper's Table 4" in table and table in res.stdout
+    plots = sorted(p.name for p in (out / "plots").glob("*.png"))
+    assert plots == ["bars-hv0.8.png", "conflicts-harl-hv0.8-flow450.png",
+                     "conflicts-reservation-hv0.8-flow450.png",
+                     "time-space-harl-hv0.8-flow450.png",
+                     "time-space-reservation-hv0.8-flow450.png", "training.png"]
+    page = (out / "results.md").read_text()
+    assert all(f"plots/{name}" in page for name in plots)
+    for method in ("harl", "sac"):  # trained here, and their runs name that policy
+        assert (out / "train" / f"{method}-hv0.8" / "policy.pt").is_file()
+        config = (out / "hv0.8" / "runs" / method / "flow450" / "seed1" / "config.json")
+        assert f"{method}-hv0.8" in config.read_text()
+    again = harl_aim("reproduce", "--train", "--epochs", "1", "--episode-length", "5",
+                     "--hv-shares", "0.8", "--out", str(out), *TINY)
+    assert again.returncode == 0, again.stderr
+    assert "7 runs: 7 already complete, 0 to run" in again.stdout
+
+
+def test_sweep_over_hv_shares(tmp_path):
+    out = tmp_path / "sw"
+    res = harl_aim("sweep", "--hv-share", "0.2,0.8", "--flow", "450", "--methods", "fixed-time",
+                   "--seeds", "1", "--duration", "10", "--warmup", "5", "--no-progress",
+                   "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    assert (out / "sweep-flow450.png").read_bytes()[:4] == b"\x89PNG"
+    for h in ("0.2", "0.8"):
+        assert (out / f"hv{h}" / "tables" / "flow450.md").is_file()
+        assert f"HV share {h}:" in res.stdout
