@@ -2,7 +2,8 @@
 metadata file: scenario, flow, seed, training budget, commit, and the evaluation figures it
 gave (read from a `harl-aim compare` folder that evaluated it).
 
-    python scripts/ship_policy.py results/train/harl-900 harl --compare results/learning
+    python scripts/ship_policy.py results/train/harl-900 harl --trained-at c27d2d1 \
+        --compare results/reproduce/hv0.8
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ def main() -> int:
     p.add_argument("run", type=Path, help="folder written by `harl-aim train`")
     p.add_argument("method", choices=sorted(checkpoint.METHOD_AGENTS))
     p.add_argument("--compare", type=Path, help="`harl-aim compare` folder that evaluated it")
+    p.add_argument("--trained-at", required=True, help="commit whose code trained the policy")
     args = p.parse_args()
     source = trained_policy(args.run)
     data = checkpoint.load(source, args.method)
@@ -53,7 +55,8 @@ def main() -> int:
         "training": {"epochs": last["epoch"], "lower_steps": last["decisions"],
                      "simulated_s": last["epoch"] * info["train"]["episode_length"],
                      "wall_s": round(wall, 1)},
-        "commit": commit, "evaluation": evaluation})
+        "trained_at_commit": args.trained_at, "shipped_at_commit": commit,
+        "evaluation": evaluation})
     size = sum(f.stat().st_size for f in target.parent.iterdir()) / 1e6
     print(f"shipped {source} as {target} ({size:.1f} MB with its log and meta.json)")
     return 0
