@@ -16,14 +16,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from harl_aim.rl.hierarchical import TrainConfig, Trainer
-from harl_aim.rl.sac import SACConfig
+from harl_aim.rl.config import SACConfig, TrainConfig
+from harl_aim.rl.hierarchical import Trainer
 from harl_aim.scenario import ScenarioConfig
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--episode-length", type=float, default=600.0, help="controlled simulated time [s]")
+    p.add_argument("--episode-length", type=float, default=600.0,
+                   help="controlled simulated time [s]")
     p.add_argument("--method", default="harl", help="harl or sac")
     p.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h]")
     args = p.parse_args()

@@ -13,8 +13,9 @@ import torch
 
 from harl_aim.env.hierarchical import Outcome
 from harl_aim.rl.buffers import ReplayBuffer
+from harl_aim.rl.config import SACConfig
 from harl_aim.rl.hierarchical import Transitions
-from harl_aim.rl.sac import SAC, SACConfig
+from harl_aim.rl.sac import SAC
 
 TINY = ["--flow", "900", "--hv-share", "0.5", "--episode-length", "15", "--warmup", "10",
         "--learning-starts", "5", "--batch-size", "16", "--hidden", "32", "--no-progress"]

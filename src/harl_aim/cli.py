@@ -13,8 +13,7 @@ from harl_aim.config import add_arguments, from_args, override
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
 from harl_aim.io import atomic_write_text
-from harl_aim.rl.hierarchical import TrainConfig
-from harl_aim.rl.sac import SACConfig
+from harl_aim.rl.config import SACConfig, TrainConfig
 from harl_aim.scenario import ScenarioConfig, build_scenario
 
 REPRODUCED = ["fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "sac", "harl", "reservation"]

@@ -8,7 +8,8 @@ import numpy as np
 import torch
 
 from harl_aim.rl.buffers import ReplayBuffer
-from harl_aim.rl.sac import SAC, SACConfig
+from harl_aim.rl.config import SACConfig
+from harl_aim.rl.sac import SAC
 
 
 def train_and_evaluate(env_id: str = "Pendulum-v1", steps: int = 20_000,

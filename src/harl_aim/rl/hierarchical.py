@@ -17,14 +17,12 @@ import io
 import math
 import time
 from collections import defaultdict
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from harl_aim.config import check_fields, param
 from harl_aim.env.hierarchical import HierarchicalCore, Outcome
 from harl_aim.env.single_level import SingleLevelCore
 from harl_aim.errors import UsageError
@@ -33,39 +31,15 @@ from harl_aim.metrics import Recorder, summarize
 from harl_aim.rl import checkpoint
 from harl_aim.rl.buffers import ReplayBuffer
 from harl_aim.rl.checkpoint import METHOD_AGENTS, action_bounds
+from harl_aim.rl.config import SACConfig, TrainConfig
 from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.observations import N_FEATURES, N_NEAREST, ObservationConfig, Observations
-from harl_aim.rl.sac import SAC, SACConfig
+from harl_aim.rl.sac import SAC
 from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
 
 CORES = {"harl": HierarchicalCore, "sac": SingleLevelCore}
 
 
-@dataclass(frozen=True)
-class TrainConfig:
-    """How a learned method is trained (the SAC settings are in SACConfig)."""
-
-    method: str = param("harl", "harl (four agents) or sac (the single-level baseline)")
-    epochs: int = param(10, "epochs to train in all (the paper's N_epoch is 100)", "", ge=1,
-                        le=100_000)
-    episode_length: float = param(600.0, "controlled simulated time of one epoch", "s", gt=0,
-                                  le=86_400)
-    warmup: float = param(60.0, "simulated time without control before each episode", "s",
-                          ge=0, le=3600)
-    learning_starts: float = param(300.0, "simulated training time with random actions before "
-                                   "the policies act and learn (the paper's start time)", "s",
-                                   ge=0)
-    updates_per_step: int = param(1, "gradient updates of each agent per lower decision step "
-                                  "(0.5 s)", "", ge=0, le=64)
-    seed: int = param(1, "seed of the networks, the demand and the random actions", "", ge=0,
-                      lt=2**31)
-    control_zone: float = param(150.0, "length of the optimization area before the stop line",
-                                "m", gt=0)
-
-    def __post_init__(self) -> None:
-        check_fields(self)
-        if self.method not in CORES:
-            raise UsageError(f"--method must be one of {', '.join(CORES)} (got {self.method!r})")
 
 
 def obs_dims(method: str, scenario: Scenario) -> dict[int, int]:

@@ -12,35 +12,18 @@ Names follow CleanRL (qf1, qf2, log_pi, target_entropy).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import torch
 from torch import nn
 
-from harl_aim.config import check_fields, param
 from harl_aim.rl.buffers import Batch
+from harl_aim.rl.config import SACConfig
 
 # log-std bounds of the Gaussian before tanh, as in the reference implementation of
 # Haarnoja et al. (softlearning) and SB3's LOG_STD_MIN/MAX
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 
 
-@dataclass(frozen=True)
-class SACConfig:
-    gamma: float = param(0.99, "discount factor (Table 3)", "", gt=0, le=1)
-    lr: float = param(3e-4, "learning rate of every network (Table 3)", "", gt=0)
-    batch_size: int = param(256, "batch size (Table 3)", "", ge=1)
-    buffer_size: int = param(500_000, "replay memory per agent (Table 3)", "transitions", ge=1)
-    tau: float = param(0.005, "rate of the exponential average of V_bar (Haarnoja 2018)", "",
-                       gt=0, le=1)
-    alpha: float = param(0.2, "initial temperature (Table 3)", "", gt=0)
-    autotune: int = param(1, "tune alpha automatically (1) or keep it (0)", "", ge=0, le=1)
-    twin_q: int = param(1, "two Q networks and their minimum (1) or one (0)", "", ge=0, le=1)
-    hidden: int = param(256, "units of each of the two hidden layers", "", ge=1)
-
-    def __post_init__(self) -> None:
-        check_fields(self)
 
 
 def mlp(n_in: int, n_out: int, hidden: int) -> nn.Sequential:

@@ -1,0 +1,56 @@
+"""The settings of SAC and of training, as typed data without torch, so the CLI can offer
+their flags without importing the learning code."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from harl_aim.config import check_fields, param
+from harl_aim.errors import UsageError
+
+LEARNED_METHODS = ("harl", "sac")
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    gamma: float = param(0.99, "discount factor (Table 3)", "", gt=0, le=1)
+    lr: float = param(3e-4, "learning rate of every network (Table 3)", "", gt=0)
+    batch_size: int = param(256, "batch size (Table 3)", "", ge=1)
+    buffer_size: int = param(500_000, "replay memory per agent (Table 3)", "transitions", ge=1)
+    tau: float = param(0.005, "rate of the exponential average of V_bar (Haarnoja 2018)", "",
+                       gt=0, le=1)
+    alpha: float = param(0.2, "initial temperature (Table 3)", "", gt=0)
+    autotune: int = param(1, "tune alpha automatically (1) or keep it (0)", "", ge=0, le=1)
+    twin_q: int = param(1, "two Q networks and their minimum (1) or one (0)", "", ge=0, le=1)
+    hidden: int = param(256, "units of each of the two hidden layers", "", ge=1)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How a learned method is trained (the SAC settings are in SACConfig)."""
+
+    method: str = param("harl", "harl (four agents) or sac (the single-level baseline)")
+    epochs: int = param(10, "epochs to train in all (the paper's N_epoch is 100)", "", ge=1,
+                        le=100_000)
+    episode_length: float = param(600.0, "controlled simulated time of one epoch", "s", gt=0,
+                                  le=86_400)
+    warmup: float = param(60.0, "simulated time without control before each episode", "s",
+                          ge=0, le=3600)
+    learning_starts: float = param(300.0, "simulated training time with random actions before "
+                                   "the policies act and learn (the paper's start time)", "s",
+                                   ge=0)
+    updates_per_step: int = param(1, "gradient updates of each agent per lower decision step "
+                                  "(0.5 s)", "", ge=0, le=64)
+    seed: int = param(1, "seed of the networks, the demand and the random actions", "", ge=0,
+                      lt=2**31)
+    control_zone: float = param(150.0, "length of the optimization area before the stop line",
+                                "m", gt=0)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.method not in LEARNED_METHODS:
+            raise UsageError(f"--method must be one of {', '.join(LEARNED_METHODS)} "
+                             f"(got {self.method!r})")
