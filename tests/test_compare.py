@@ -78,7 +78,11 @@ def test_ctrl_c_leaves_no_half_written_results(tmp_path):
          "--out", str(tmp_path), "--workers", "2"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True)
-    time.sleep(15)  # Ray is up and both runs are simulating
+    deadline = time.time() + 180  # until Ray is up and a run is simulating (slow when loaded)
+    while time.time() < deadline and not list(tmp_path.glob("runs/*/*/.*.tmp-*")):
+        assert proc.poll() is None
+        time.sleep(0.5)
+    time.sleep(2.0)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
