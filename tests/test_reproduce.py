@@ -54,5 +54,5 @@ def test_sweep_over_hv_shares(tmp_path):
     assert res.returncode == 0, res.stderr
     assert (out / "sweep-flow450.png").read_bytes()[:4] == b"\x89PNG"
     for h in ("0.2", "0.8"):
-        assert (out / f"hv{h}" / "tables" / "flow450.md").is_file()
+        assert (out / "sweep" / f"hv{h}" / "flow450.md").is_file()
         assert f"HV share {h}:" in res.stdout

@@ -387,14 +387,14 @@ def _cmd_sweep(ns: argparse.Namespace) -> int:
     if rc == 130:
         return rc
     by_share = {}
-    for h, out in zip(shares, outs):
+    for h in shares:
         done = [(s.method, s.flow, s.seed, s.folder) for s in specs
                 if s.scenario.hv_share == h and compare.is_complete(s)]
         results = collect(done)
-        write_tables(out / "tables", results, ns.seeds)
+        # tables of the sweep's own runs, apart from those a reproduction keeps in out/tables
+        (table,) = write_tables(ns.out / "sweep" / f"hv{h:g}", results, ns.seeds)
         by_share[h] = results.get(ns.flow, {})
-        print(f"\nHV share {h:g}:\n" + "".join(p.read_text() for p in sorted(
-            (out / "tables").glob("flow*.md"))), end="")
+        print(f"\nHV share {h:g}:\n{table.read_text()}", end="")
     plot = plot_sweep(by_share, ns.flow, ns.out / f"sweep-flow{ns.flow:g}.png")
     print(f"\nplot: {plot}")
     return rc or 0
