@@ -115,14 +115,19 @@ def run_all(specs: list[RunSpec], workers: int, address: str | None,
     else:
         ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.ERROR,
                  log_to_driver=False)
-    # one process per run: libsumo holds one simulation per process
-    remote = ray.remote(num_cpus=1, max_calls=1)(execute)
+    # one process per run: libsumo holds one simulation per process; a worker killed (Ctrl-C
+    # reaches the whole process group) fails its run instead of starting it again
+    remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(execute)
     results = []
     pending = [remote.remote(spec) for spec in specs]
     try:
         with tqdm(total=len(specs), desc="runs", unit="run", disable=not progress) as bar:
             while pending:
-                done, pending = ray.wait(pending, num_returns=1)
+                # with a timeout, so that Python sees Ctrl-C between waits: a wait without one
+                # blocks in Ray's C++ core, where the signal is never turned into an exception
+                done, pending = ray.wait(pending, num_returns=1, timeout=0.5)
+                if not done:
+                    continue
                 result = ray.get(done[0])
                 results.append(result)
                 bar.set_postfix_str(result["label"] + ("" if result["ok"] else " FAILED"))
