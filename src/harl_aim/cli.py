@@ -220,8 +220,9 @@ def _run_specs(specs: list, outs: list[Path], ns: argparse.Namespace) -> int | N
             compare.remove_scratch(out)
         done = sum(compare.is_complete(s) for s in specs)
         print(f"harl-aim: interrupted; {done} of {len(specs)} runs are complete, "
-              "the same command continues", file=sys.stderr)
-        return 130
+              "the same command continues", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(130)  # no exit handlers: Ray's would wait on the cluster the signal is ending
     failed = [r for r in results if not r["ok"]]
     for r in failed:
         print(f"failed: {r['label']} (see {r['log']})", file=sys.stderr)

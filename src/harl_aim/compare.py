@@ -12,6 +12,7 @@ import json
 import os
 import shutil
 import socket
+import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -133,9 +134,9 @@ def run_all(specs: list[RunSpec], workers: int, address: str | None,
                 bar.set_postfix_str(result["label"] + ("" if result["ok"] else " FAILED"))
                 bar.update()
     except KeyboardInterrupt:
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        # Ctrl-C reached Ray's own processes too (the whole process group): cancelling or
+        # shutting down through a dying cluster can block for minutes, so neither is waited for
+        threading.Thread(target=ray.shutdown, daemon=True).start()
         raise
-    finally:
-        ray.shutdown()
+    ray.shutdown()
     return results
