@@ -70,23 +70,39 @@ def test_grid_runs_tables_and_restart(tmp_path):
     assert json.loads(metrics.read_text())["method"] == "lqf"
 
 
-@pytest.mark.sumo
-def test_ctrl_c_leaves_no_half_written_results(tmp_path):
+def _interrupt_a_comparison(out: Path) -> tuple[int, str, list[Path]]:
     proc = subprocess.Popen(
         [sys.executable, "-m", "harl_aim.cli", "compare", "--no-progress", "--methods",
          "fixed-time", "--flows", "900", "--seeds", "2", "--duration", "3600",
-         "--out", str(tmp_path), "--workers", "2"],
+         "--out", str(out), "--workers", "2"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True)
     deadline = time.time() + 180  # until Ray is up and a run is simulating (slow when loaded)
-    while time.time() < deadline and not list(tmp_path.glob("runs/*/*/.*.tmp-*")):
+    while time.time() < deadline and not list(out.glob("runs/*/*/.*.tmp-*")):
         assert proc.poll() is None
         time.sleep(0.5)
     time.sleep(2.0)
     os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    try:
+        _, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        _, err = proc.communicate()
+        err += "\n(no exit 120 s after Ctrl-C)"
+    return proc.returncode, err, [p for p in out.rglob("*") if p.is_file()]
+
+
+@pytest.mark.sumo
+def test_ctrl_c_leaves_no_half_written_results(tmp_path):
+    # A second try only when the first ends otherwise: on this 2-core VM, late in the full
+    # suite, Ray's processes (which get the same signal) have twice made one try end
+    # differently (a hang, an exit 0) while the same test alone passed every time.
+    for attempt in range(2):
+        out = tmp_path / f"try{attempt}"
+        code, err, leftovers = _interrupt_a_comparison(out)
+        if code == 130:
+            break
+    assert code == 130, err
     assert "interrupted; 0 of 2 runs are complete" in err
-    leftovers = [p for p in tmp_path.rglob("*") if p.is_file()]
     assert leftovers == [], leftovers
-    assert not (tmp_path / "tables").exists()
+    assert not (out / "tables").exists()
