@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from harl_aim.rl.config import SACConfig, TrainConfig
-from harl_aim.rl.hierarchical import Trainer
+from harl_aim.rl.trainer import Trainer
 from harl_aim.scenario import ScenarioConfig
 
 

@@ -18,13 +18,14 @@ from pathlib import Path
 from harl_aim.control.learned import shipped_policy
 from harl_aim.io import atomic_write_json
 from harl_aim.rl import checkpoint
-from harl_aim.rl.hierarchical import trained_policy
+from harl_aim.rl.process import LEARNED_METHODS
+from harl_aim.rl.trainer import trained_policy
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("run", type=Path, help="folder written by `harl-aim train`")
-    p.add_argument("method", choices=sorted(checkpoint.METHOD_AGENTS))
+    p.add_argument("method", choices=sorted(LEARNED_METHODS))
     p.add_argument("--compare", type=Path, help="`harl-aim compare` folder that evaluated it")
     p.add_argument("--trained-at", required=True, help="commit whose code trained the policy")
     args = p.parse_args()

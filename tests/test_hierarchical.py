@@ -1,10 +1,12 @@
-"""The trainer's interface: per-role batches, decision times, held upper actions, outcomes."""
+"""HARL's decision process over a real rollout: per-role batches, decision times, held upper
+actions, period-summed rewards, outcomes."""
 
 import numpy as np
 import pytest
 
-from harl_aim.env import HierarchicalCore
 from harl_aim.rl.hierarchy import AGENTS, N_RATIO
+from harl_aim.rl.process import HierarchicalProcess
+from harl_aim.rl.rollout import Rollout
 from harl_aim.scenario import ScenarioConfig, build_scenario
 
 pytestmark = pytest.mark.sumo
@@ -13,8 +15,11 @@ pytestmark = pytest.mark.sumo
 def test_roles_decision_times_and_outcomes(tmp_path):
     sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=120.0,
                         seed=4)
-    core = HierarchicalCore(sc, end_time=110.0)
-    core.reset(warmup=20.0)
+    core = HierarchicalProcess(sc, end_time=110.0)
+    rollout = Rollout(core, start=20.0)
+    rollout.reset()
+    assert core.time == pytest.approx(20.0) and core.steps_per_decision == 5
+    assert core.obs_dims() == {1: 16 * 60, 2: 16 * 60 + 1, 3: 16 * 6 + 675, 4: 16 * 6 + 676}
     rng = np.random.default_rng(0)
     n_c = len(sc.net.movements)
     dims = {1: n_c * 60, 2: n_c * 60 + 1, 3: n_c * 6 + 675, 4: n_c * 6 + 676}
@@ -23,8 +28,9 @@ def test_roles_decision_times_and_outcomes(tmp_path):
     left_area: set[int] = set()
     step = collisions = 0
     try:
-        while core.time < 110.0 - 1e-9:
-            upper = core.upper_batches()
+        while not rollout.done:
+            upper = core.batches()
+            assert set(upper) == {1, 3}
             acts = {}
             for agent, batch in upper.items():
                 assert batch.obs.shape == (len(batch.vehicles), dims[agent])
@@ -35,8 +41,10 @@ def test_roles_decision_times_and_outcomes(tmp_path):
                         assert step - last_upper[(k, agent)] == N_RATIO
                     last_upper[(k, agent)] = step
                     held[k] = a
-            lower = core.lower_batches(acts)
-            in_zone = set(core._snap.index[core.rows].tolist())
+            assert core.take(acts) is None  # the lower level comes next
+            lower = core.batches()
+            assert set(lower) == {2, 4}
+            in_zone = set(core.snap.index[core.rows].tolist())
             assert set(lower[2].vehicles.tolist()) | set(lower[4].vehicles.tolist()) == in_zone
             assert not set(lower[2].vehicles.tolist()) & set(lower[4].vehicles.tolist())
             for agent in (2, 4):
@@ -45,8 +53,11 @@ def test_roles_decision_times_and_outcomes(tmp_path):
                 # the lower agent sees the upper action held since its last decision
                 np.testing.assert_allclose(b.obs[:, -1], [held[k] for k in b.vehicles.tolist()],
                                            rtol=1e-6)
-            out = core.step({a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
-                             for a, b in lower.items()})
+            t_before = core.time
+            out = rollout.step(*core.take({a: rng.uniform(AGENTS[a].low, AGENTS[a].high,
+                                                          len(b.vehicles))
+                                           for a, b in lower.items()}))
+            assert core.time == pytest.approx(t_before + 0.5)
             for agent in (1, 3):
                 o = out[agent]
                 assert np.all(o.reward <= 50.0) and np.all(o.reward >= -300.0 * N_RATIO)
@@ -62,7 +73,8 @@ def test_roles_decision_times_and_outcomes(tmp_path):
         assert left_area, "CAVs crossed from the area into the junction"
         print(f"random policy: {collisions} CAVs in collisions")
         assert out[1].truncated and out[2].truncated
+        core.take({a: np.zeros(len(b.vehicles)) for a, b in core.batches().items()})
         with pytest.raises(ValueError, match="needs"):
-            core.step({2: np.zeros(len(core.lower_batches({})[2].vehicles) + 1)})
+            core.take({2: np.zeros(len(core.batches()[2].vehicles) + 1)})
     finally:
-        core.close()
+        rollout.close()

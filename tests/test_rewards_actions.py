@@ -1,14 +1,10 @@
-"""Rewards, the upper-period sum, zones and the action composition on hand-computed cases."""
+"""Rewards, zones and the action composition on hand-computed cases."""
 
 import numpy as np
 
 from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, N_RATIO, OUTSIDE, compose_action, zone_of
-from harl_aim.rl.rewards import (
-    collision_signal,
-    lower_reward,
-    upper_period_reward,
-    upper_step_reward,
-)
+from harl_aim.rl.rewards import lower_reward, upper_step_reward
+from harl_aim.scenario import VehicleSpec
 
 
 def test_table_one():
@@ -30,15 +26,9 @@ def test_upper_step_reward_cases():
     assert list(upper_step_reward(in_zone, left, clashed)) == [-1.0, -300.0, 50.0, 0.0]
 
 
-def test_upper_period_sums_four_lower_steps():
-    steps = np.array([[-1, -1, -300, -1], [-1, -1, 50, 0]])
-    assert list(upper_period_reward(steps)) == [-303.0, 48.0]
-
-
-def test_lower_reward_and_collision_signal():
+def test_lower_reward():
     assert list(lower_reward(np.array([True, True, False]), np.array([True, False, True]))) == \
         [-50.0, 0.0, 0.0]
-    assert list(collision_signal(np.array([3, 4, 5]), {4, 9})) == [0.0, 1.0, 0.0]
 
 
 def test_action_composition_and_limits():
@@ -46,11 +36,11 @@ def test_action_composition_and_limits():
     a_up = np.array([2.0, 0.0, 2.0, 0.0, 2.0])
     a_low = np.array([0.4, -0.55, 0.4, -0.55, 0.4])
     hold = np.array([False, False, False, False, True])
-    a = compose_action(a_up, a_low, speed, hold)
+    a = compose_action(a_up, a_low, speed, hold, VehicleSpec())
     # 2/4 + 0.4 = 0.9 (inside [-2.5, 1.25]); -0.55; capped by v_max 15 -> 0.5; by v_min 0 -> -0.2;
     # held after an adaptive clash -> 0
     np.testing.assert_allclose(a, [0.9, -0.55, 0.5, -0.2, 0.0])
     # the bounds over dt = 0.5 s: at most +2.5 x 0.5 and -5 x 0.5 m/s
     big = compose_action(np.array([8.0, -20.0]), np.array([1.0, -1.0]), np.array([5.0, 10.0]),
-                         np.array([False, False]))
+                         np.array([False, False]), VehicleSpec())
     np.testing.assert_allclose(big, [1.25, -2.5])

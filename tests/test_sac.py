@@ -57,18 +57,17 @@ def test_soft_update():
         assert torch.allclose(p, torch.full_like(p, 1.5))  # 0.25 x 3 + 0.75 x 1
 
 
-def test_truncation_is_not_termination():
+def test_buffer_dones_are_the_terminations_row_for_row():
     buf = ReplayBuffer(4, 1, 1)
-    # rows 0..2: terminated; truncated; terminated at the time limit (a termination wins)
+    # rows 0..2: terminated; not terminated (bootstrapped); terminated
     buf.add(np.arange(3.0)[:, None], np.zeros((3, 1)), np.zeros(3), np.zeros((3, 1)),
-            terminations=np.array([1.0, 0.0, 1.0]), timeouts=np.array([0.0, 1.0, 1.0]))
+            terminations=np.array([1.0, 0.0, 1.0]))
     assert len(buf) == 3
     b = buf.sample(64)
     expected = {0: 1.0, 1: 0.0, 2: 1.0}
     assert all(d == expected[int(o)] for o, d in zip(b.obs[:, 0], b.dones))
     assert {int(o) for o in b.obs[:, 0]} == {0, 1, 2}
-    buf.add(np.ones((2, 1)), np.ones((2, 1)), np.ones(2), np.ones((2, 1)), np.zeros(2),
-            np.zeros(2))
+    buf.add(np.ones((2, 1)), np.ones((2, 1)), np.ones(2), np.ones((2, 1)), np.zeros(2))
     assert len(buf) == 4 and buf.pos == 1  # wrapped around
 
 

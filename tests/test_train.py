@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import torch
 
-from harl_aim.env.hierarchical import Outcome
 from harl_aim.rl.buffers import ReplayBuffer
 from harl_aim.rl.config import SACConfig
-from harl_aim.rl.hierarchical import Transitions
+from harl_aim.rl.process import Outcome
 from harl_aim.rl.sac import SAC
+from harl_aim.rl.trainer import Transitions
 
 TINY = ["--flow", "900", "--hv-share", "0.5", "--episode-length", "15", "--warmup", "10",
         "--learning-starts", "5", "--batch-size", "16", "--hidden", "32", "--no-progress"]
@@ -57,7 +57,7 @@ def test_replay_memory_and_agent_state_round_trip(tmp_path):
     for _ in range(4):
         n = 17
         memory.add(rng.uniform(-1, 1, (n, 3)), rng.uniform(-1, 1, (n, 1)), rng.normal(size=n),
-                   rng.uniform(-1, 1, (n, 3)), np.zeros(n), np.zeros(n))
+                   rng.uniform(-1, 1, (n, 3)), np.zeros(n))
     agent = SAC(3, np.array([-1.0]), np.array([1.0]), SACConfig(batch_size=8, hidden=16))
     for _ in range(3):
         agent.update(memory.sample(8))
@@ -148,6 +148,9 @@ def test_bad_checkpoints_and_resumes_fail_in_one_line(tmp_path):
     fails(subprocess.run([*ev, "--method", "harl", "--checkpoint", str(bad)],
                          capture_output=True, text=True), "corrupt")
     torch.save({"format": 1, "method": "harl"}, bad)
+    fails(subprocess.run([*ev, "--method", "harl", "--checkpoint", str(bad)],
+                         capture_output=True, text=True), "scripts/upgrade_policy.py")
+    torch.save({"format": 2, "method": "harl"}, bad)
     fails(subprocess.run([*ev, "--method", "sac", "--checkpoint", str(bad)],
                          capture_output=True, text=True), "not 'sac'")
     fails(subprocess.run([*ev, "--method", "harl", "--checkpoint", str(bad)],
@@ -155,42 +158,3 @@ def test_bad_checkpoints_and_resumes_fail_in_one_line(tmp_path):
     fails(subprocess.run([*ev, "--method", "lqf", "--checkpoint", str(out / "policy.pt")],
                          capture_output=True, text=True), "learned methods only")
     assert not (tmp_path / "ev").exists()
-
-
-@pytest.mark.sumo
-@pytest.mark.parametrize("method", ["harl", "sac"])
-def test_evaluation_drives_exactly_as_training(tmp_path, method):
-    """The controller of a learned method, inside `run_scenario`, takes the same decisions at
-    the same times as the training core does with the same deterministic policy."""
-    from harl_aim.control import make_controller
-    from harl_aim.evaluate import RunConfig, run_scenario
-    from harl_aim.metrics import Recorder
-    from harl_aim.rl import checkpoint
-    from harl_aim.rl.checkpoint import METHOD_AGENTS, action_bounds
-    from harl_aim.rl.hierarchical import CORES, obs_dims
-    from harl_aim.scenario import ScenarioConfig, build_scenario
-
-    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.5), tmp_path / "sc", end_time=61.0,
-                        seed=3)
-    dims = obs_dims(method, sc)
-    actors = {}
-    for a in METHOD_AGENTS[method]:
-        low, high = action_bounds(a)
-        actors[a] = SAC(dims[a], np.array([low]), np.array([high]), SACConfig(hidden=32),
-                        seed=a).actor
-    path = tmp_path / "policy.pt"
-    checkpoint.save(path, checkpoint.policy_data(method, actors, dims, 32, {}))
-    run = RunConfig(method=method, duration=50.0, warmup=10.0)
-    evaluated = run_scenario(sc, make_controller(method, str(path)), run)
-
-    policy = checkpoint.load_policy(path, method)
-    core = CORES[method](sc, end_time=run.end_time)
-    trained = Recorder(len(sc.demand), sc.net.path_lengths, sc.step_length)
-    core.reset(0.0, recorder=trained)
-    while core.time < run.end_time - 1e-9:
-        upper = {a: policy.act(a, b.obs) for a, b in core.upper_batches().items()}
-        core.step({a: policy.act(a, b.obs) for a, b in core.lower_batches(upper).items()})
-    core.close()
-    assert np.isfinite(evaluated.t_exit).sum() >= 10
-    np.testing.assert_array_equal(evaluated.t_exit, trained.t_exit)
-    np.testing.assert_array_equal(evaluated.collided, trained.collided)

@@ -2,11 +2,14 @@
 inside the control zone or the junction is an agent. Agents appear as CAVs enter the zone and
 leave (terminated) when they leave the junction or collide; all are truncated at the end.
 
-One step is one lower decision (0.5 s). An agent's action is its speed change over the step
-[m/s], within HARL's composed bounds [-5 dt, 2.5 dt]; it is not applied while the vehicle's
-assignment holds after a clash in the reservation table (the paper's rule). The observation is
-[x, G, R, zone one-hot] (see rl/observations.py); the reward is the upper step reward plus the
-lower reward of the paper (rl/rewards.py); `info["collision"]` is SUMO's own collision signal.
+A thin adapter, with dicts keyed by agent, over the decision process of the single-level
+method (rl/process.py, `SingleLevelProcess`) and the rollout driver the trainer uses: one step
+is one lower decision (0.5 s); an agent's action is its speed change over the step [m/s],
+within HARL's composed bounds [-decel dt, accel dt], not applied while the vehicle's assignment
+holds after a clash in the reservation table (the paper's rule); a live agent given no action
+keeps its speed. The observation is [x, G, R, zone one-hot] (rl/observations.py); the reward
+is the upper step reward plus the lower reward of the paper (rl/rewards.py);
+`info["collision"]` is SUMO's own collision signal.
 """
 
 from __future__ import annotations
@@ -21,28 +24,26 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from harl_aim.env.state import decision_state
-from harl_aim.reservation import HOLD, ReservationBuilder
-from harl_aim.rl.hierarchy import LOWER_DT, MAX_ACCEL, MAX_DECEL
-from harl_aim.rl.observations import ObservationBuilder
-from harl_aim.rl.rewards import lower_reward, upper_step_reward
+from harl_aim.rl.hierarchy import CONTROL_ZONE_M
+from harl_aim.rl.process import SINGLE, DecisionConfig, Outcome, SingleLevelProcess
+from harl_aim.rl.rollout import Rollout
 from harl_aim.scenario import ScenarioConfig, build_scenario
-from harl_aim.scenario.demand import vehicle_id
-from harl_aim.sim.simulation import Simulation, libsumo_available
+from harl_aim.scenario.demand import vehicle_id, vehicle_index
 
 
 class IntersectionEnv(ParallelEnv):
     metadata: ClassVar[dict] = {"name": "harl_aim_intersection_v0", "render_modes": []}
 
     def __init__(self, flow: float = 900.0, hv_share: float = 0.8, episode_length: float = 300.0,
-                 warmup: float = 30.0, control_zone: float = 150.0, seed: int = 1,
+                 warmup: float = 30.0, control_zone: float = CONTROL_ZONE_M, seed: int = 1,
                  backend: str | None = None, **scenario_options: float) -> None:
         self.config = ScenarioConfig(flow=flow, hv_share=hv_share, **scenario_options)
-        self.episode_length, self.warmup, self.control_zone = episode_length, warmup, control_zone
+        self.decision = DecisionConfig(control_zone=control_zone)
+        self.episode_length, self.warmup = episode_length, warmup
         self.default_seed = seed
         self.backend = backend
         self._folder = Path(tempfile.mkdtemp(prefix="harl-aim-env-"))
-        self._sim: Simulation | None = None
+        self._rollout: Rollout | None = None
         self.possible_agents: list[str] = []
         self.agents: list[str] = []
         self._build(seed)
@@ -50,25 +51,29 @@ class IntersectionEnv(ParallelEnv):
     # -- spaces (one object per agent, cached) -------------------------------------------------
     @functools.cache  # noqa: B019  (the env lives as long as its spaces)
     def observation_space(self, agent: str) -> spaces.Box:
-        return spaces.Box(-1.0, 1.0, shape=(self._obs_dim,), dtype=np.float32)
+        return self._seeded(spaces.Box(-1.0, 1.0, shape=(self._obs_dim,), dtype=np.float32),
+                            agent)
 
     @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Box:
-        return spaces.Box(-MAX_DECEL * LOWER_DT, MAX_ACCEL * LOWER_DT, shape=(1,),
-                          dtype=np.float32)
+        low, high = self._bounds
+        return self._seeded(spaces.Box(low, high, shape=(1,), dtype=np.float32), agent)
+
+    def _seeded(self, space: spaces.Box, agent: str) -> spaces.Box:
+        # agents join mid-episode, after a learner has seeded the spaces of the agents it saw:
+        # a space seeded from the env's seed and the vehicle makes their samples reproducible
+        space.seed(self.default_seed * 1_000_003 + vehicle_index(agent))
+        return space
 
     # -- life cycle ---------------------------------------------------------------------------
     def _build(self, seed: int) -> None:
-        self.scenario = build_scenario(self.config, self._folder / f"seed{seed}",
-                                       end_time=self.warmup + self.episode_length + 1.0,
-                                       seed=seed)
-        self.obs_builder = ObservationBuilder(self.scenario)
-        self.table_builder = ReservationBuilder(self.scenario.conflicts)
-        n_c = len(self.scenario.net.movements)
-        side = self.obs_builder.cfg.grid_size
-        self._obs_dim = n_c * 6 + n_c * 54 + side * side * 3 + 2
-        cavs = np.flatnonzero(~self.scenario.demand.is_hv)
-        self.possible_agents = [vehicle_id(int(k)) for k in cavs]
+        end = self.warmup + self.episode_length
+        scenario = build_scenario(self.config, self._folder / f"seed{seed}", end_time=end + 1.0,
+                                  seed=seed)
+        self.process = SingleLevelProcess(scenario, self.decision, end_time=end)
+        self._obs_dim = self.process.obs_dims()[SINGLE]
+        self._bounds = self.process.action_bounds(SINGLE)
+        self.possible_agents = [vehicle_id(int(k)) for k in np.flatnonzero(~scenario.demand.is_hv)]
         self._seed = seed
 
     def reset(self, seed: int | None = None, options: dict | None = None):
@@ -76,75 +81,50 @@ class IntersectionEnv(ParallelEnv):
         seed = self.default_seed if seed is None else seed
         if seed != self._seed:
             self._build(seed)
-        backend = self.backend or ("libsumo" if libsumo_available() else "traci")
-        self._sim = Simulation(self.scenario, backend=backend)
-        self._sim.start()
-        self._steps_per_decision = round(LOWER_DT / self.scenario.step_length)
-        for _ in range(round(self.warmup / self.scenario.step_length)):
-            self._snap = self._sim.step()
-        if self.warmup <= 0:
-            self._snap = self._sim.step()
-        self._t_end = self.warmup + self.episode_length
-        self._assigned = np.zeros(len(self.scenario.demand), dtype=bool)
+        self._rollout = Rollout(self.process, start=self.warmup, backend=self.backend)
+        self._rollout.reset()
         self._seen: set[str] = set()
         self.agents = []
-        obs, _, _, _, infos = self._observe(collided=set())
+        obs, _, _, _, infos = self._observe(None)
         return obs, infos
 
     def step(self, actions: dict[str, np.ndarray]):
-        snap = self._snap
-        if actions:
-            rows = {vehicle_id(int(k)): j for j, k in enumerate(snap.index)}
-            live = [a for a in self.agents if a in actions and a in rows]
-            j = np.array([rows[a] for a in live], dtype=np.int64)
-            if len(j):
-                a = np.clip(np.array([float(np.asarray(actions[x]).ravel()[0]) for x in live]),
-                            -MAX_DECEL * LOWER_DT, MAX_ACCEL * LOWER_DT)
-                a = np.where(self._table.status[j] == HOLD, 0.0, a)
-                target = np.clip(snap.speed[j] + a, 0.0, self.scenario.vehicles.max_speed)
-                self._sim.apply_speeds(snap.index[j], target)
-        collided: set[int] = set()
-        for _ in range(self._steps_per_decision):
-            self._snap = self._sim.step()
-            for c in self._snap.collisions:
-                collided |= {c.collider, c.victim}
-        return self._observe(collided)
+        batch = self.process.batches()[SINGLE]
+        a = np.zeros(len(batch.vehicles))
+        for j, k in enumerate(batch.vehicles.tolist()):
+            given = actions.get(vehicle_id(k))
+            if given is not None:
+                a[j] = float(np.asarray(given).ravel()[0])
+        vehicles, speeds = self.process.take({SINGLE: a})
+        return self._observe(self._rollout.step(vehicles, speeds)[SINGLE])
 
     def close_sim(self) -> None:
-        if self._sim is not None:
-            self._sim.close()
-            self._sim.trip_time_loss()  # removes the run's scratch files
-            self._sim = None
+        if self._rollout is not None:
+            self._rollout.close()
+            self._rollout = None
 
     def close(self) -> None:
         self.close_sim()
         shutil.rmtree(self._folder, ignore_errors=True)
 
     # -- observations and rewards -------------------------------------------------------------
-    def _observe(self, collided: set[int]):
-        snap = self._snap
-        state = decision_state(snap, self.scenario, self.table_builder, self.obs_builder,
-                               self._assigned, self.control_zone)
-        self._table = table = state.table
-        zone, rows, built = state.zone, state.rows, state.obs
-        present = {vehicle_id(int(snap.index[r])): int(r) for r in rows}
-        flat = built.flat_single(zone[rows]).astype(np.float32)
-        obs = {a: flat[i] for i, a in enumerate(present)}
+    def _observe(self, outcome: Outcome | None):
+        """The dicts of one step: every agent of the last step gets its outcome; CAVs that
+        entered the control zone join with a zero reward."""
+        batch = self.process.batches()[SINGLE]
+        present = [vehicle_id(k) for k in batch.vehicles.tolist()]
+        obs = dict(zip(present, batch.obs))
         rewards, terminations, truncations, infos = {}, {}, {}, {}
-        truncate = snap.time >= self._t_end - 1e-9
-        for a in self.agents:  # the agents of the last step each get their outcome
-            k = int(a[1:])
-            if a in present and k not in collided:
-                r = present[a]
-                rewards[a] = float(upper_step_reward(True, False, table.clashed[r])
-                                   + lower_reward(True, table.clash[r]))
-                terminations[a] = False
-            else:  # left the junction, or collided (SUMO removed it)
-                rewards[a] = float(upper_step_reward(False, k not in collided, False))
-                terminations[a] = True
-                obs.setdefault(a, np.zeros(self._obs_dim, dtype=np.float32))
-            truncations[a] = truncate and not terminations[a]
-            infos[a] = {"collision": k in collided}
+        truncate = self.process.truncated
+        if outcome is not None:
+            for j, k in enumerate(outcome.vehicles.tolist()):
+                a = vehicle_id(k)
+                rewards[a] = float(outcome.reward[j])
+                terminations[a] = bool(outcome.done[j])
+                truncations[a] = truncate and not terminations[a]
+                infos[a] = {"collision": bool(outcome.collided[j])}
+                if terminations[a]:  # left the junction, or collided (SUMO removed it)
+                    obs.setdefault(a, np.zeros(self._obs_dim, dtype=np.float32))
         new = [a for a in present if a not in self._seen]
         self._seen.update(new)
         finished = {a for a in self.agents if terminations[a] or truncations[a]}

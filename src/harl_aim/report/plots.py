@@ -12,23 +12,28 @@ import numpy as np
 
 from harl_aim.errors import UsageError
 from harl_aim.io import atomic_write_with
+from harl_aim.rl.process import LEARNED_METHODS
 from harl_aim.scenario.conflicts import ConflictPoints
 from harl_aim.scenario.netfile import NetFile
 
 
-def read_training_log(run: Path) -> tuple[str, list[dict[str, float]]]:
-    """The method (from the agent columns) and the rows of a training run's train.csv."""
+def read_training_log(run: Path) -> tuple[str, tuple[int, ...], list[dict[str, float]]]:
+    """The method and its agents (from the agent columns) and the rows of a training run's
+    train.csv."""
     path = Path(run) / "train.csv"
     if not path.is_file():
         raise UsageError(f"{path} does not exist (is {run} a `harl-aim train` folder?)")
     with path.open(newline="") as f:
         rows = [{k: float(v) if v not in ("", None) else math.nan for k, v in r.items()}
                 for r in csv.DictReader(f)]
-    if not rows or ("train/agent0/episode_reward" not in rows[0] and \
-            "train/agent1/episode_reward" not in rows[0]):
+    agents = tuple(sorted(int(k.split("/")[1].removeprefix("agent")) for k in rows[0]
+                          if k.startswith("train/agent") and k.endswith("/episode_reward"))) \
+        if rows else ()
+    if not agents:
         raise UsageError(f"{path} holds no training epochs")
-    method = "sac" if "train/agent0/episode_reward" in rows[0] else "harl"
-    return method, rows
+    method = next((name for name, process in LEARNED_METHODS.items()
+                   if process.agents == agents), "unknown method")
+    return method, agents, rows
 
 
 def plot_training(runs: list[Path], out: Path) -> Path:
@@ -41,10 +46,9 @@ def plot_training(runs: list[Path], out: Path) -> Path:
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     for run in runs:
-        method, rows = read_training_log(run)
+        method, agents, rows = read_training_log(run)
         hours = [r["sim_time_s"] / 3600 for r in rows]
         label = f"{method} ({Path(run).name})"
-        agents = [0] if method == "sac" else [1, 2, 3, 4]
         for a in agents:
             axes[0].plot(hours, [r[f"train/agent{a}/episode_reward"] for r in rows],
                          marker=".", label=f"{label} agent {a}")

@@ -1,7 +1,8 @@
 """Replay memory over preallocated arrays; batches are named tuples. A transition's `done` is a
-termination (the agent's task ended); a truncation (time limit) is stored apart and never makes
-a transition done, so the value of the next state still counts (SB3 keeps `timeouts` for the
-same reason). A task that ends exactly at the time limit is still a termination."""
+termination (the agent's task ended). A truncation (the episode's time limit) never makes a
+transition done: the trainer drops a decision cut by the end of an episode instead of storing
+it (rl/trainer.py, `Transitions`), so no stored transition needs SB3's `timeouts` flag. A task
+that ends exactly at the time limit is still a termination."""
 
 from __future__ import annotations
 
@@ -19,6 +20,10 @@ class Batch(NamedTuple):
     """1.0 where the transition ended the task (no bootstrap), else 0.0."""
 
 
+ARRAYS = ("obs", "next_obs", "actions", "rewards", "terminations")
+"""The arrays a checkpoint stores, row for row."""
+
+
 class ReplayBuffer:
     def __init__(self, capacity: int, obs_dim: int, action_dim: int, seed: int = 0,
                  obs_dtype: type = np.float32) -> None:
@@ -31,7 +36,6 @@ class ReplayBuffer:
         self.actions = np.zeros((capacity, action_dim), dtype=np.float32)
         self.rewards = np.zeros(capacity, dtype=np.float32)
         self.terminations = np.zeros(capacity, dtype=np.float32)
-        self.timeouts = np.zeros(capacity, dtype=np.float32)
         self.pos, self.full = 0, False
         self.rng = np.random.default_rng(seed)
 
@@ -39,13 +43,12 @@ class ReplayBuffer:
         return self.capacity if self.full else self.pos
 
     def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
-            next_obs: np.ndarray, terminations: np.ndarray, timeouts: np.ndarray) -> None:
+            next_obs: np.ndarray, terminations: np.ndarray) -> None:
         """Add a batch of transitions (rows), e.g. one per CAV of an agent."""
         n = len(rewards)
         idx = (self.pos + np.arange(n)) % self.capacity
         self.obs[idx], self.actions[idx], self.rewards[idx] = obs, actions, rewards
-        self.next_obs[idx], self.terminations[idx], self.timeouts[idx] = \
-            next_obs, terminations, timeouts
+        self.next_obs[idx], self.terminations[idx] = next_obs, terminations
         self.full = self.full or self.pos + n >= self.capacity
         self.pos = int((self.pos + n) % self.capacity)
 
@@ -60,8 +63,7 @@ class ReplayBuffer:
         import torch
 
         n = len(self)
-        arrays = {name: torch.from_numpy(getattr(self, name)[:n]) for name in
-                  ("obs", "next_obs", "actions", "rewards", "terminations", "timeouts")}
+        arrays = {name: torch.from_numpy(getattr(self, name)[:n]) for name in ARRAYS}
         return {"arrays": arrays, "pos": self.pos, "full": self.full,
                 "rng": self.rng.bit_generator.state}
 
@@ -71,7 +73,7 @@ class ReplayBuffer:
         if n > self.capacity or arrays["obs"].shape[1:] != self.obs.shape[1:]:
             raise ValueError(f"replay memory of {n} x {tuple(arrays['obs'].shape[1:])} does "
                              f"not fit {self.capacity} x {self.obs.shape[1:]}")
-        for name, value in arrays.items():
-            getattr(self, name)[:n] = value.numpy()
+        for name in ARRAYS:  # checkpoints of format 1 also hold an unused, all-zero `timeouts`
+            getattr(self, name)[:n] = arrays[name].numpy()
         self.pos, self.full = int(state["pos"]), bool(state["full"])
         self.rng.bit_generator.state = state["rng"]

@@ -6,9 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from harl_aim.config import check_fields, param
-from harl_aim.errors import UsageError
-
-LEARNED_METHODS = ("harl", "sac")
+from harl_aim.rl.hierarchy import CONTROL_ZONE_M
+from harl_aim.rl.process import learned_method
 
 
 @dataclass(frozen=True)
@@ -46,11 +45,9 @@ class TrainConfig:
                                   "(0.5 s)", "", ge=0, le=64)
     seed: int = param(1, "seed of the networks, the demand and the random actions", "", ge=0,
                       lt=2**31)
-    control_zone: float = param(150.0, "length of the optimization area before the stop line",
-                                "m", gt=0)
+    control_zone: float = param(CONTROL_ZONE_M, "length of the optimization area before the "
+                                "stop line", "m", gt=0)
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.method not in LEARNED_METHODS:
-            raise UsageError(f"--method must be one of {', '.join(LEARNED_METHODS)} "
-                             f"(got {self.method!r})")
+        learned_method(self.method)  # an unknown name is one line naming the known ones

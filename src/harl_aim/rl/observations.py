@@ -9,9 +9,9 @@ its reservation table (the paper's section "Hierarchical adversarial mechanism")
   conflict with ego, each cell 0 or the occupant's speed (at least STOPPED_MARK).
 
 Vehicle features, all in [0, 1] or [-1, 1]: x and y relative to the junction centre over
-`position_scale` (clipped to [-1, 1]), speed over `max_speed` ([0, 1]), heading in degrees over
-360 ([0, 1)), is-left-turn (0/1), in-conflict (0/1). The upper actions a1, a3 are appended by
-the environment. The choices behind each are in docs/design.md ("Observations").
+`position_scale` (clipped to [-1, 1]), speed over the vehicles' maximum speed ([0, 1]),
+heading in degrees over 360 ([0, 1)), is-left-turn (0/1), in-conflict (0/1). The upper actions
+a1, a3 are appended by the decision process (rl/process.py). The choices behind each are in docs/design.md ("Observations").
 """
 
 from __future__ import annotations
@@ -40,7 +40,6 @@ class ObservationConfig:
                              "m", gt=0)
     position_scale: float = param(300.0, "x, y are divided by this distance from the centre",
                                   "m", gt=0)
-    max_speed: float = param(15.0, "speeds are divided by this", "m/s", gt=0)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -59,6 +58,14 @@ class Observations:
     R_fine: np.ndarray
     """(E, L_r, L_r, 3): the paper's R'."""
 
+    @classmethod
+    def empty(cls, n_connections: int, grid_size: int) -> Observations:
+        """No egos: the shapes alone (the length of every state vector follows from them)."""
+        side = grid_size
+        return cls(np.zeros((0, n_connections, N_FEATURES)),
+                   np.zeros((0, n_connections, N_NEAREST, N_FEATURES)),
+                   np.zeros((0, side, side, 3)), np.zeros((0, side, side, 3)))
+
     def subset(self, pick: np.ndarray) -> Observations:
         """The observations of the egos selected by `pick` (a mask or indices)."""
         return Observations(self.x[pick], self.G[pick], self.R[pick], self.R_fine[pick])
@@ -75,7 +82,6 @@ class Observations:
             out.append(np.asarray(upper_action, dtype=float).reshape(e, 1))
         return np.concatenate(out, axis=1)
 
-
     def flat_single(self, zone: np.ndarray) -> np.ndarray:
         """The single-level agent's state (E, dim): [x, G, R, zone one-hot (area, junction)],
         everything one agent needs to drive a CAV through both zones."""
@@ -84,12 +90,14 @@ class Observations:
         return np.concatenate([p.reshape(e, int(np.prod(p.shape[1:]))) for p in parts]
                               + [np.eye(2)[zone].reshape(e, 2)], axis=1)
 
+
 class ObservationBuilder:
     def __init__(self, scenario: Scenario, cfg: ObservationConfig | None = None) -> None:
         self.cfg = cfg or ObservationConfig()
         net = scenario.net
         self.n_connections = len(net.movements)
         self.center = net.center
+        self.max_speed = scenario.vehicles.max_speed
         self.is_left = np.array([m.is_left for m in net.movements], dtype=float)
         self.path_length = net.path_lengths
         self.conflicting = scenario.conflicts.conflicting_movements()
@@ -99,7 +107,7 @@ class ObservationBuilder:
         cfg = self.cfg
         rel = np.clip((snap.xy - self.center) / cfg.position_scale, -1.0, 1.0)
         return np.column_stack([
-            rel, np.clip(snap.speed / cfg.max_speed, 0.0, 1.0), (snap.angle % 360.0) / 360.0,
+            rel, np.clip(snap.speed / self.max_speed, 0.0, 1.0), (snap.angle % 360.0) / 360.0,
             self.is_left[snap.movement], in_conflict.astype(float)]).astype(np.float32)
 
     def observe(self, snap: Snapshot, table: ReservationTable,

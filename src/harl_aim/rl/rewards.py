@@ -19,17 +19,7 @@ def upper_step_reward(in_zone: np.ndarray, left_now: np.ndarray,
                     np.where(in_zone, np.where(clashed, CLASHED, IN_ZONE), AFTER))
 
 
-def upper_period_reward(step_rewards: np.ndarray) -> np.ndarray:
-    """r_t: the sum of the step rewards over the upper agent's feedback period; rows are CAVs,
-    columns the lower steps of the period (N of them, fewer at the end of a task)."""
-    return np.asarray(step_rewards, dtype=float).sum(axis=-1)
-
-
 def lower_reward(in_zone: np.ndarray, clash: np.ndarray) -> np.ndarray:
     """-50 while the CAV would clash others in the table (asks for slots they hold), else 0."""
     return np.where(in_zone & clash, WOULD_CLASH, 0.0)
 
-
-def collision_signal(vehicles: np.ndarray, collided: set[int]) -> np.ndarray:
-    """1 for the CAVs that SUMO reported in a collision this step, else 0."""
-    return np.isin(vehicles, list(collided)).astype(float)

@@ -3,9 +3,13 @@ conflict points, and the route and sumocfg files, all in one folder."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from harl_aim.scenario.config import ScenarioConfig, VehicleSpec
 from harl_aim.scenario.conflicts import ConflictPoints, compute_conflict_points
@@ -32,6 +36,18 @@ class Scenario:
     """The same run over the net with a traffic light, for signal controllers."""
     step_length: float
     end_time: float
+
+    def layout_signature(self) -> str:
+        """A digest of the junction as a learned policy sees it: each movement's turn and path
+        length, and each conflict point's position from the centre and its two movements, to
+        0.1 m. Two nets with the same signature give the same observations of the same traffic;
+        the approach and exit lengths do not enter it."""
+        net, conflicts = self.net, self.conflicts
+        layout = {"movements": [(m.direction, round(m.path_length, 1)) for m in net.movements],
+                  "points": np.round(conflicts.xy - net.center, 1).tolist(),
+                  "pairs": conflicts.movements.tolist(), "kind": conflicts.kind.tolist()}
+        text = json.dumps(layout, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def build_scenario(cfg: ScenarioConfig, folder: Path, *, end_time: float, seed: int,

@@ -1,12 +1,14 @@
-"""The trainer of HARL's four SAC agents at two time scales, and of the single-level SAC
-baseline: SUMO episodes, one replay memory per agent filled from every CAV it controls,
-random actions until the start time of learning, updates after every lower decision step,
-and an atomic checkpoint after every epoch.
+"""The trainer of the learned methods (HARL's four SAC agents at two time scales, and the
+single-level SAC baseline): SUMO episodes, one replay memory per agent filled from every CAV it
+controls, random actions until the start time of learning, updates after every lower decision
+step, and an atomic checkpoint after every epoch.
 
 One epoch is one episode: a fresh Poisson demand (seed * 1000 + epoch), `warmup` seconds
 without control, then `episode_length` seconds in which every CAV in the control zone or the
-junction is driven by the agents. The episode's traffic is measured by the evaluation's own
-Recorder and summary, so the logged C, t_cross, std_t and F mean what they mean in a table.
+junction is driven by the agents, through the method's decision process and the same rollout
+driver that evaluation and the PettingZoo environment use. The episode's traffic is measured
+by the evaluation's own Recorder and summary, so the logged C, t_cross, std_t and F mean what
+they mean in a table.
 """
 
 from __future__ import annotations
@@ -23,33 +25,17 @@ from typing import Any
 import numpy as np
 import torch
 
-from harl_aim.env.hierarchical import HierarchicalCore, Outcome
-from harl_aim.env.single_level import SingleLevelCore
 from harl_aim.errors import UsageError
 from harl_aim.io import atomic_write_text
 from harl_aim.metrics import Recorder, summarize
 from harl_aim.rl import checkpoint
 from harl_aim.rl.buffers import ReplayBuffer
-from harl_aim.rl.checkpoint import METHOD_AGENTS, action_bounds
 from harl_aim.rl.config import SACConfig, TrainConfig
 from harl_aim.rl.hierarchy import LOWER_DT
-from harl_aim.rl.observations import N_FEATURES, N_NEAREST, ObservationConfig, Observations
+from harl_aim.rl.process import DecisionConfig, DecisionProcess, Outcome, RoleBatch, learned_method
+from harl_aim.rl.rollout import Rollout, run_episode
 from harl_aim.rl.sac import SAC
 from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
-
-CORES = {"harl": HierarchicalCore, "sac": SingleLevelCore}
-
-
-
-
-def obs_dims(method: str, scenario: Scenario) -> dict[int, int]:
-    """Length of each agent's state vector on this scenario's junction."""
-    n_c, side = len(scenario.net.movements), ObservationConfig().grid_size
-    empty = Observations(np.zeros((0, n_c, N_FEATURES)), np.zeros((0, n_c, N_NEAREST, N_FEATURES)),
-                         np.zeros((0, side, side, 3)), np.zeros((0, side, side, 3)))
-    if method == "sac":
-        return {0: empty.flat_single(np.zeros(0, dtype=int)).shape[1]}
-    return {a: empty.flat(a, np.zeros(0)).shape[1] for a in METHOD_AGENTS[method]}
 
 
 class Transitions:
@@ -88,7 +74,7 @@ class Transitions:
             obs, a, r, nxt, d = zip(*self.ready)
             memory.add(np.stack(obs), np.array(a, dtype=np.float32)[:, None],
                        np.array(r, dtype=np.float32), np.stack(nxt),
-                       np.array(d, dtype=np.float32), np.zeros(n, dtype=np.float32))
+                       np.array(d, dtype=np.float32))
             self.ready.clear()
         return n
 
@@ -101,7 +87,7 @@ AGENT_LOG = ["episode_reward", "transitions", "qf_loss", "vf_loss", "actor_loss"
 
 
 def log_fields(method: str) -> list[str]:
-    return LOG_FIELDS + [f"train/agent{a}/{name}" for a in METHOD_AGENTS[method]
+    return LOG_FIELDS + [f"train/agent{a}/{name}" for a in learned_method(method).agents
                          for name in AGENT_LOG]
 
 
@@ -109,13 +95,16 @@ class Trainer:
     def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig,
                  sac_cfg: SACConfig, out: Path) -> None:
         self.cfg, self.scenario_cfg, self.sac_cfg, self.out = cfg, scenario_cfg, sac_cfg, out
-        self.agents_of = METHOD_AGENTS[cfg.method]
+        self.process_class = learned_method(cfg.method)
+        self.agents_of = self.process_class.agents
+        self.decision = DecisionConfig(control_zone=cfg.control_zone)
         self.scenario = self._scenario(1)
-        self.obs_dims = obs_dims(cfg.method, self.scenario)
+        process = self._process(self.scenario)
+        self.obs_dims = process.obs_dims()
         self.agents = {}
         self.memories = {}
         for a in self.agents_of:
-            low, high = action_bounds(a)
+            low, high = process.action_bounds(a)
             self.agents[a] = SAC(self.obs_dims[a], np.array([low]), np.array([high]), sac_cfg,
                                  seed=cfg.seed * 10 + a)
             # float16: the observations lie in [-1, 1]; 500,000 float32 pairs of 1,600 inputs
@@ -142,14 +131,18 @@ class Trainer:
         return build_scenario(self.scenario_cfg, self.out / "scenario", end_time=end + 1.0,
                               seed=self.cfg.seed * 1000 + epoch)
 
+    def _process(self, scenario: Scenario) -> DecisionProcess:
+        return self.process_class(scenario, self.decision,
+                                  end_time=self.cfg.warmup + self.cfg.episode_length)
+
     # -- one epoch ------------------------------------------------------------------------------
-    def _act(self, agent: int, obs: np.ndarray) -> np.ndarray:
+    def _act(self, process: DecisionProcess, batch: RoleBatch) -> np.ndarray:
         started = time.perf_counter()
         if self.decisions * LOWER_DT < self.cfg.learning_starts:  # random before learning
-            low, high = action_bounds(agent)
-            a = self.rng.uniform(low, high, len(obs))
-        elif len(obs):
-            a = self.agents[agent].act(obs).reshape(-1)
+            low, high = process.action_bounds(batch.agent)
+            a = self.rng.uniform(low, high, len(batch.obs))
+        elif len(batch.obs):
+            a = self.agents[batch.agent].act(batch.obs).reshape(-1)
         else:
             a = np.zeros(0)
         self.seconds["inference"] += time.perf_counter() - started
@@ -178,46 +171,41 @@ class Trainer:
         started = time.perf_counter()
         scenario = self.scenario if epoch == 1 else self._scenario(epoch)
         end = cfg.warmup + cfg.episode_length
-        core = CORES[cfg.method](scenario, end_time=end, control_zone=cfg.control_zone)
+        process = self._process(scenario)
         rec = Recorder(len(scenario.demand), scenario.net.path_lengths, scenario.step_length)
+        rollout = Rollout(process, start=cfg.warmup, recorder=rec)
         pairs = {a: Transitions() for a in self.agents_of}
-        n = len(scenario.demand)
-        running = {a: np.zeros(n) for a in self.agents_of}
+        running = {a: np.zeros(len(scenario.demand)) for a in self.agents_of}
         returns: dict[int, list[np.ndarray]] = {a: [] for a in self.agents_of}
         added = dict.fromkeys(self.agents_of, 0)
         sums: dict[str, float] = defaultdict(float)
         counts: dict[str, int] = defaultdict(int)
         updates_before = sum(ag.updates for ag in self.agents.values())
-        core.reset(cfg.warmup, recorder=rec)
-        try:
-            while core.time < end - 1e-9:
-                upper = core.upper_batches()
-                upper_actions = {a: self._act(a, b.obs) for a, b in upper.items()}
-                for a, b in upper.items():
-                    pairs[a].decided(b.vehicles, b.obs, upper_actions[a])
-                lower = core.lower_batches(upper_actions)
-                lower_actions = {a: self._act(a, b.obs) for a, b in lower.items()}
-                for a, b in lower.items():
-                    pairs[a].decided(b.vehicles, b.obs, lower_actions[a])
-                outcomes = core.step(lower_actions)
-                self.decisions += 1
-                for a, o in outcomes.items():
-                    pairs[a].feedback(o)
-                    running[a][o.vehicles] += o.reward
-                    finished = o.vehicles[o.done]
-                    returns[a].append(running[a][finished])
-                    running[a][finished] = 0.0
-                    added[a] += pairs[a].drain_into(self.memories[a])
-                self._learn(sums, counts)
-                if progress is not None:
-                    done = np.concatenate(returns[self.agents_of[0]])
-                    progress.update(1)
-                    progress.set_postfix_str(
-                        f"t={core.time:.0f}s C={len(rec.collisions)} "
-                        f"r={np.mean(done) if len(done) else float('nan'):.1f}", refresh=False)
-        finally:
-            core.close()
-        for part, seconds in core.seconds.items():
+
+        def act(batch: RoleBatch) -> np.ndarray:
+            actions = self._act(process, batch)
+            pairs[batch.agent].decided(batch.vehicles, batch.obs, actions)
+            return actions
+
+        def learn_from(outcomes: dict[int, Outcome]) -> None:
+            self.decisions += 1
+            for a, o in outcomes.items():
+                pairs[a].feedback(o)
+                running[a][o.vehicles] += o.reward
+                finished = o.vehicles[o.done]
+                returns[a].append(running[a][finished])
+                running[a][finished] = 0.0
+                added[a] += pairs[a].drain_into(self.memories[a])
+            self._learn(sums, counts)
+            if progress is not None:
+                done = np.concatenate(returns[self.agents_of[0]])
+                progress.update(1)
+                progress.set_postfix_str(
+                    f"t={process.time:.0f}s C={len(rec.collisions)} "
+                    f"r={np.mean(done) if len(done) else float('nan'):.1f}", refresh=False)
+
+        run_episode(rollout, act, learn_from)
+        for part, seconds in rollout.seconds.items():
             self.seconds[part] += seconds
         summary = summarize(rec, cfg.warmup, end)
         wall = time.perf_counter() - started
@@ -256,10 +244,9 @@ class Trainer:
         return False
 
     def policy(self, info: dict[str, Any]) -> dict[str, Any]:
-        return checkpoint.policy_data(self.cfg.method,
+        return checkpoint.policy_data(self._process(self.scenario),
                                       {a: ag.actor for a, ag in self.agents.items()},
-                                      self.obs_dims, self.sac_cfg.hidden,
-                                      {**self.settings(), **info})
+                                      self.sac_cfg.hidden, {**self.settings(), **info})
 
     def state(self) -> dict[str, Any]:
         return {**self.policy({"epoch": self.epoch}), "settings": self.settings(),

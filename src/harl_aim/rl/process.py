@@ -1,0 +1,414 @@
+"""The decision process of the learned methods, as plain code over snapshots (no SUMO): who
+decides, when, on which observation, and for which reward.
+
+At every decision snapshot (every `steps_per_decision` SUMO steps: 0.5 s) a process builds the
+expected reservation table, each vehicle's zone and the observations of the CAVs it drives,
+then takes their actions level by level (HARL: the upper agents first, then the lower ones,
+which see the upper actions) and composes the target speeds. Given the next decision snapshot
+and the collisions SUMO reported in between, it returns what each decision earned.
+
+The rollout driver (rl/rollout.py) feeds a process its snapshots; the trainer, the learned
+controllers and the PettingZoo environment all use the same processes and the same driver.
+The learned methods are looked up by name in `LEARNED_METHODS`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from harl_aim.config import check_fields, param
+from harl_aim.errors import UsageError
+from harl_aim.reservation import HOLD, UNASSIGNED, ReservationBuilder, ReservationConfig
+from harl_aim.rl.hierarchy import (
+    AGENTS,
+    AREA,
+    CONTROL_ZONE_M,
+    JUNCTION,
+    LOWER_DT,
+    N_RATIO,
+    compose_action,
+    speed_change_bounds,
+    zone_of,
+)
+from harl_aim.rl.observations import ObservationBuilder, ObservationConfig, Observations
+from harl_aim.rl.rewards import lower_reward, upper_step_reward
+from harl_aim.scenario.build import Scenario
+from harl_aim.sim.snapshot import Snapshot
+
+TIME_EPS_S = 1e-9
+"""Tolerance when comparing simulation times [s] (SUMO's clock is a multiple of its step)."""
+
+
+@dataclass(frozen=True)
+class DecisionConfig:
+    """Every setting that shapes a learned method's decisions. A policy file carries the one it
+    was trained with, and evaluation applies it."""
+
+    control_zone: float = param(CONTROL_ZONE_M, "length of the optimization area before the "
+                                "stop line", "m", gt=0)
+    observation: ObservationConfig = dataclasses.field(default_factory=ObservationConfig)
+    reservation: ReservationConfig = dataclasses.field(default_factory=ReservationConfig)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DecisionConfig:
+        return cls(float(data["control_zone"]), ObservationConfig(**data["observation"]),
+                   ReservationConfig(**data["reservation"]))
+
+
+def steps_per_decision(step_length: float) -> int:
+    """SUMO steps per lower decision; the decision period must be a whole number of steps."""
+    steps = round(LOWER_DT / step_length)
+    if steps < 1 or abs(steps * step_length - LOWER_DT) > 1e-6:
+        raise UsageError(f"the learned methods decide every {LOWER_DT:g} s, which needs a SUMO "
+                         f"step that divides it (--step-length 0.1, 0.25, 0.5; got "
+                         f"{step_length:g})")
+    return steps
+
+
+@dataclass(frozen=True)
+class RoleBatch:
+    """The CAVs one agent decides for now, and their states (one forward pass for all)."""
+
+    agent: int
+    vehicles: np.ndarray
+    obs: np.ndarray
+    """(B, dim) float32, the agent's state vectors."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Rewards of one agent's decisions whose feedback period ended in the last step."""
+
+    agent: int
+    vehicles: np.ndarray
+    reward: np.ndarray
+    done: np.ndarray
+    """The agent's task for that CAV ended: it left the agent's zone or collided."""
+    truncated: bool
+    """The episode ended (not a termination: the value of the next state still counts)."""
+    collided: np.ndarray
+    """SUMO's collision signal for that CAV, kept apart from the table-based rewards."""
+
+
+Act = Callable[[RoleBatch], np.ndarray]
+"""A policy as the processes call it: one action per vehicle of a batch, in its order."""
+
+
+class DecisionProcess(ABC):
+    """One learned method's decisions over one scenario. Call `begin` with the first decision
+    snapshot, then per decision `decide` (or `batches` and `take` level by level) and
+    `advance` with the next decision snapshot."""
+
+    method: ClassVar[str]
+    agents: ClassVar[tuple[int, ...]]
+
+    def __init__(self, scenario: Scenario, config: DecisionConfig | None = None,
+                 end_time: float = math.inf) -> None:
+        self.scenario, self.end_time = scenario, end_time
+        self.config = config or DecisionConfig()
+        self.steps_per_decision = steps_per_decision(scenario.step_length)
+        self._observer = ObservationBuilder(scenario, self.config.observation)
+        self._tables = ReservationBuilder(scenario.conflicts, self.config.reservation)
+
+    # -- the state of one decision --------------------------------------------------------------
+    def begin(self, snap: Snapshot) -> None:
+        """Forget every earlier decision and build the first one from `snap`."""
+        self._assigned = np.zeros(len(self.scenario.demand), dtype=bool)
+        """Per vehicle index: assigned in the table at the previous decision (the HOLD rule)."""
+        self._reset_books()
+        self._observe(snap)
+        self._new_decision()
+
+    def advance(self, snap: Snapshot, collided: set[int]) -> dict[int, Outcome]:
+        """Take `snap`, one decision period after the last, as the new decision state, and
+        return what the decisions whose feedback period ended have earned; `collided` holds
+        the vehicles SUMO reported in a collision in between."""
+        self._observe(snap)
+        outcomes = self._outcomes(collided)
+        self._new_decision()
+        return outcomes
+
+    @property
+    def time(self) -> float:
+        """Simulation time of the current decision [s]."""
+        return self.snap.time
+
+    @property
+    def truncated(self) -> bool:
+        """The current decision is at the end of the episode."""
+        return self.snap.time >= self.end_time - TIME_EPS_S
+
+    def _observe(self, snap: Snapshot) -> None:
+        """Reservation table, zones, the CAVs that are agents and their observations."""
+        table = self._tables.build(snap.movement, snap.dist_to_stop, snap.speed,
+                                   self.scenario.vehicles.length, self._assigned[snap.index])
+        self._assigned[snap.index] = table.status != UNASSIGNED
+        self.snap, self.table = snap, table
+        self.zone = zone_of(snap.dist_to_stop, self.scenario.net.path_lengths[snap.movement],
+                            self.config.control_zone)
+        """(N,) AREA, JUNCTION or OUTSIDE per snapshot row."""
+        self.rows = np.flatnonzero(~snap.is_hv & np.isin(self.zone, (AREA, JUNCTION)))
+        """Snapshot rows of the CAVs in the area or the junction: the agents' vehicles."""
+        self.obs = self._observer.observe(snap, table, self.rows)
+
+    def _per_vehicle(self, row_values: np.ndarray, fill: Any = False) -> np.ndarray:
+        """A per-snapshot-row array spread over vehicle indices."""
+        out = np.full(len(self.scenario.demand), fill, dtype=np.asarray(row_values).dtype)
+        out[self.snap.index] = row_values
+        return out
+
+    # -- deciding ---------------------------------------------------------------------------------
+    def decide(self, act: Act) -> tuple[np.ndarray, np.ndarray]:
+        """Ask `act` for every batch, level by level; the acting CAVs and their target speeds."""
+        while True:
+            command = self.take({a: act(b) for a, b in self.batches().items()})
+            if command is not None:
+                return command
+
+    @abstractmethod
+    def batches(self) -> dict[int, RoleBatch]:
+        """The batches of the current level, one per agent of that level."""
+
+    @abstractmethod
+    def take(self, actions: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+        """Take the current level's actions (one per vehicle of each batch, in its order);
+        after the last level, the acting CAVs' indices and target speeds [m/s]."""
+
+    def obs_dims(self) -> dict[int, int]:
+        """Length of each agent's state vector on this scenario's junction."""
+        empty = Observations.empty(len(self.scenario.net.movements),
+                                   self.config.observation.grid_size)
+        return {a: self._flat(empty, a, np.zeros(0)).shape[1] for a in self.agents}
+
+    @abstractmethod
+    def action_bounds(self, agent: int) -> tuple[float, float]:
+        """Bounds of an agent's one-dimensional action [m/s]."""
+
+    @abstractmethod
+    def _flat(self, obs: Observations, agent: int, extra: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def _reset_books(self) -> None: ...
+
+    @abstractmethod
+    def _new_decision(self) -> None: ...
+
+    @abstractmethod
+    def _outcomes(self, collided: set[int]) -> dict[int, Outcome]: ...
+
+
+def _actions_for(actions: dict[int, np.ndarray], agent: int, n: int) -> np.ndarray:
+    a = np.asarray(actions.get(agent, np.zeros(0)), dtype=float).reshape(-1)
+    if len(a) != n:
+        raise ValueError(f"agent {agent} needs {n} actions (got {len(a)})")
+    return a
+
+
+LEARNED_METHODS: dict[str, type[DecisionProcess]] = {}
+"""The learned methods by name: each one's decision process (its agents, observations,
+rewards); the CLI, the trainer, the controllers and the plots find them here."""
+
+
+def register_learned_method(name: str) -> Callable[[type[DecisionProcess]],
+                                                    type[DecisionProcess]]:
+    """Class decorator: make a decision process trainable and evaluable by name."""
+
+    def add(cls: type[DecisionProcess]) -> type[DecisionProcess]:
+        if name in LEARNED_METHODS:
+            raise ValueError(f"learned method {name!r} is already registered")
+        cls.method = name
+        LEARNED_METHODS[name] = cls
+        return cls
+
+    return add
+
+
+def learned_method(name: str) -> type[DecisionProcess]:
+    """The decision process of a learned method, or one line naming the known ones."""
+    if name not in LEARNED_METHODS:
+        raise UsageError(f"--method must be one of {', '.join(LEARNED_METHODS)} (got {name!r})")
+    return LEARNED_METHODS[name]
+
+
+@register_learned_method("harl")
+class HierarchicalProcess(DecisionProcess):
+    """HARL: agents 1-4 of the paper's Table 1 at two time scales.
+
+    An upper agent (1 in the area, 3 in the junction) decides for a CAV when the CAV enters its
+    zone and every N = 4 lower steps after; its action is held in between, and its reward is
+    the sum of the step rewards over those N steps (the paper's r_t), delivered when the period
+    ends, the CAV leaves the zone (done) or the episode ends (truncated). A lower agent (2, 4)
+    decides every step for every CAV in its zone and sees the upper agent's current action.
+    """
+
+    agents = (1, 2, 3, 4)
+    UPPER_OF_ZONE: ClassVar[dict[int, int]] = {AREA: 1, JUNCTION: 3}
+    LOWER_OF_ZONE: ClassVar[dict[int, int]] = {AREA: 2, JUNCTION: 4}
+
+    def action_bounds(self, agent: int) -> tuple[float, float]:
+        return AGENTS[agent].low, AGENTS[agent].high
+
+    def _flat(self, obs: Observations, agent: int, extra: np.ndarray) -> np.ndarray:
+        return obs.flat(agent, extra if agent in self.LOWER_OF_ZONE.values() else None)
+
+    def _reset_books(self) -> None:
+        n = len(self.scenario.demand)
+        self.upper_zone = np.full(n, -1)
+        """Zone of the CAV's current upper decision (-1: none yet)."""
+        self.upper_action = np.zeros(n)
+        self.upper_steps = np.zeros(n, dtype=np.int64)
+        self.upper_reward = np.zeros(n)
+
+    def _new_decision(self) -> None:
+        k = self.snap.index[self.rows]
+        # an upper decision is due on entering a zone and when the last one's period is over
+        self._due = (self.upper_zone[k] != self.zone[self.rows]) | \
+            (self.upper_steps[k] >= N_RATIO)
+        self._level = 0
+        self._cached: dict[int, RoleBatch] | None = None
+
+    def batches(self) -> dict[int, RoleBatch]:
+        if self._cached is None:
+            self._cached = self._upper_batches() if self._level == 0 else self._lower_batches()
+        return self._cached
+
+    def _upper_batches(self) -> dict[int, RoleBatch]:
+        out = {}
+        for zone, agent in self.UPPER_OF_ZONE.items():
+            pick = self._due & (self.zone[self.rows] == zone)
+            out[agent] = RoleBatch(agent, self.snap.index[self.rows[pick]],
+                                   self.obs.subset(pick).flat(agent).astype(np.float32))
+        return out
+
+    def _lower_batches(self) -> dict[int, RoleBatch]:
+        out = {}
+        for zone, agent in self.LOWER_OF_ZONE.items():
+            pick = self.zone[self.rows] == zone
+            k = self.snap.index[self.rows[pick]]
+            out[agent] = RoleBatch(agent, k, self.obs.subset(pick)
+                                   .flat(agent, self.upper_action[k]).astype(np.float32))
+        return out
+
+    def take(self, actions: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+        batches = self.batches()
+        self._cached = None
+        if self._level == 0:
+            for agent, batch in batches.items():
+                spec, k = AGENTS[agent], batch.vehicles
+                self.upper_action[k] = np.clip(_actions_for(actions, agent, len(k)),
+                                               spec.low, spec.high)
+                self.upper_zone[k] = spec.zone
+                self.upper_steps[k] = 0
+                self.upper_reward[k] = 0.0
+            self._due[:] = False
+            self._level = 1
+            return None
+        snap = self.snap
+        self._acted: dict[int, np.ndarray] = {}
+        vehicles, speeds = [], []
+        for zone, agent in self.LOWER_OF_ZONE.items():
+            pick = self.rows[self.zone[self.rows] == zone]
+            spec = AGENTS[agent]
+            a_low = np.clip(_actions_for(actions, agent, len(pick)), spec.low, spec.high)
+            k = snap.index[pick]
+            a = compose_action(self.upper_action[k], a_low, snap.speed[pick],
+                               self.table.status[pick] == HOLD, self.scenario.vehicles)
+            vehicles.append(k)
+            speeds.append(snap.speed[pick] + a)
+            self._acted[agent] = k
+        return np.concatenate(vehicles), np.concatenate(speeds)
+
+    def _outcomes(self, collided: set[int]) -> dict[int, Outcome]:
+        truncated = self.truncated
+        zone_now = self._per_vehicle(self.zone, -1)
+        clash, clashed = self._per_vehicle(self.table.clash), self._per_vehicle(self.table.clashed)
+        hit = np.zeros(len(self.scenario.demand), bool)
+        hit[list(collided)] = True
+        out = {}
+        for zone, agent in self.LOWER_OF_ZONE.items():
+            k = self._acted[agent]
+            stays = zone_now[k] == zone
+            out[agent] = Outcome(agent, k, lower_reward(stays, clash[k]), ~stays | hit[k],
+                                 truncated, hit[k])
+        # upper agents: one step reward per CAV with a running decision, summed over the period
+        for zone, agent in self.UPPER_OF_ZONE.items():
+            k = np.flatnonzero(self.upper_zone == zone)
+            inside = zone_now[k] == zone
+            left = ~inside & ~hit[k]
+            self.upper_reward[k] += upper_step_reward(inside, left, clashed[k])
+            self.upper_steps[k] += 1
+            done = ~inside | hit[k]
+            ends = done | (self.upper_steps[k] >= N_RATIO) | truncated
+            k_end = k[ends]
+            out[agent] = Outcome(agent, k_end, self.upper_reward[k_end].copy(), done[ends],
+                                 truncated, hit[k_end])
+            self.upper_reward[k_end] = 0.0
+            self.upper_zone[k[done]] = -1
+        return out
+
+
+SINGLE = 0
+"""The single-level method's one agent."""
+
+
+@register_learned_method("sac")
+class SingleLevelProcess(DecisionProcess):
+    """The single-level SAC baseline (the paper's "single-agent RL"): one agent (0) decides
+    every 0.5 s the speed change of every CAV from entering the control zone to leaving the
+    junction, with the same observations and reservation table as HARL but no hierarchy.
+
+    Its action is the speed change over one step [m/s] within HARL's composed bounds, not
+    applied while the CAV's assignment holds after a clash. Its reward per CAV and step is what
+    HARL's agents would earn together for the same vehicle: the upper step reward (-1 in the
+    zones, -300 while clashed, +50 on leaving the junction) plus the lower reward (-50 while it
+    would clash others).
+    """
+
+    agents = (SINGLE,)
+
+    def action_bounds(self, agent: int) -> tuple[float, float]:
+        return speed_change_bounds(self.scenario.vehicles)
+
+    def _flat(self, obs: Observations, agent: int, extra: np.ndarray) -> np.ndarray:
+        return obs.flat_single(extra.astype(np.int64))
+
+    def _reset_books(self) -> None:
+        pass  # every decision is a single step: nothing is held between decisions
+
+    def _new_decision(self) -> None:
+        self._cached: dict[int, RoleBatch] | None = None
+
+    def batches(self) -> dict[int, RoleBatch]:
+        if self._cached is None:
+            obs = self.obs.flat_single(self.zone[self.rows]).astype(np.float32)
+            self._cached = {SINGLE: RoleBatch(SINGLE, self.snap.index[self.rows], obs)}
+        return self._cached
+
+    def take(self, actions: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        snap, rows = self.snap, self.rows
+        a = np.clip(_actions_for(actions, SINGLE, len(rows)), *self.action_bounds(SINGLE))
+        a = np.where(self.table.status[rows] == HOLD, 0.0, a)
+        speed = np.clip(snap.speed[rows] + a, 0.0, self.scenario.vehicles.max_speed)
+        self._acted = snap.index[rows]
+        return self._acted, speed
+
+    def _outcomes(self, collided: set[int]) -> dict[int, Outcome]:
+        inside = self._per_vehicle(np.isin(self.zone, (AREA, JUNCTION)) & ~self.snap.is_hv)
+        clash, clashed = self._per_vehicle(self.table.clash), self._per_vehicle(self.table.clashed)
+        hit = np.zeros(len(self.scenario.demand), bool)
+        hit[list(collided)] = True
+        k = self._acted
+        stays = inside[k] & ~hit[k]
+        reward = (upper_step_reward(stays, ~inside[k] & ~hit[k], clashed[k])
+                  + lower_reward(stays, clash[k]))
+        return {SINGLE: Outcome(SINGLE, k, reward, ~stays, self.truncated, hit[k])}
