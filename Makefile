@@ -21,6 +21,7 @@ demo: $(STAMP)
 	    --duration 300 --warmup 120 --no-progress --out results/demo
 
 test: $(STAMP)
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)

@@ -158,3 +158,50 @@ def test_bad_checkpoints_and_resumes_fail_in_one_line(tmp_path):
     fails(subprocess.run([*ev, "--method", "lqf", "--checkpoint", str(out / "policy.pt")],
                          capture_output=True, text=True), "learned methods only")
     assert not (tmp_path / "ev").exists()
+
+
+@pytest.mark.sumo
+def test_policy_carries_its_settings_and_refuses_other_scenarios(tmp_path):
+    """A policy trained with --control-zone 100 evaluates at 100 m (its config.json says so,
+    and no CAV beyond 100 m is driven); a scenario it was not trained for is one line, exit 2."""
+    import json
+
+    from harl_aim.control import make_controller
+    from harl_aim.scenario import ScenarioConfig, build_scenario
+
+    out = tmp_path / "run"
+    res = _train(out, "--method", "sac", "--epochs", "1", "--episode-length", "2",
+                 "--control-zone", "100", timeout=120)
+    assert res.returncode == 0, res.stderr
+    policy = out / "policy.pt"
+    ev = [sys.executable, "-m", "harl_aim.cli", "evaluate", "--method", "sac", "--checkpoint",
+          str(policy), "--flow", "900", "--hv-share", "0.5", "--duration", "20", "--warmup",
+          "10"]
+    done = subprocess.run([*ev, "--out", str(tmp_path / "ev")], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    config = json.loads((tmp_path / "ev" / "config.json").read_text())
+    assert config["controller"]["decision"]["control_zone"] == 100.0
+
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.5), tmp_path / "sc",
+                        end_time=40.0, seed=2)
+    controller = make_controller("sac", str(policy))
+    controller.reset(sc, None)
+    assert controller.process.config.control_zone == 100.0
+    from harl_aim.evaluate import RunConfig, run_scenario
+
+    driven_from = []
+    act = controller.policy.act
+    controller.policy.act = lambda batch: (driven_from.extend(
+        controller.process.snap.dist_to_stop[controller.process.rows].tolist()), act(batch))[1]
+    run_scenario(sc, controller, RunConfig(method="sac", duration=30.0, warmup=10.0))
+    assert driven_from and max(driven_from) <= 100.0 < 150.0
+
+    for args, says in ((["--lane-width", "3.5"], "was trained on another junction layout"),
+                       (["--step-length", "0.25"], "trained with SUMO steps of 0.1 s")):
+        bad = subprocess.run([*ev, *args, "--out", str(tmp_path / "bad")], capture_output=True,
+                             text=True, timeout=120)
+        assert bad.returncode == 2, bad.stderr
+        lines = bad.stderr.strip().splitlines()
+        assert len(lines) == 1 and says in lines[0], bad.stderr
+        assert not (tmp_path / "bad").exists()

@@ -31,12 +31,24 @@ def flag_name(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
+class FieldError(UsageError):
+    """A config field out of its range: the message names the field as a flag (`--margin`),
+    or as the key of `--set` (`aim.margin`) once `under` gives the prefix."""
+
+    def __init__(self, field: str, problem: str) -> None:
+        self.field, self.problem = field, problem
+        super().__init__(f"{flag_name(field)} {problem}")
+
+    def under(self, prefix: str) -> UsageError:
+        return UsageError(f"--set {prefix}.{self.field} {self.problem}")
+
+
 def check_fields(cfg: object) -> None:
-    """Raise UsageError naming the flag, its allowed range and the value of the first bad field."""
+    """Raise FieldError naming the field, its allowed range and the value of the first bad one."""
     for f in dataclasses.fields(cfg):
         value = getattr(cfg, f.name)
         if isinstance(value, float) and not math.isfinite(value):
-            raise UsageError(f"{flag_name(f.name)} must be a finite number (got {value})")
+            raise FieldError(f.name, f"must be a finite number (got {value})")
         lo = next((k for k in ("ge", "gt") if k in f.metadata), None)
         hi = next((k for k in ("le", "lt") if k in f.metadata), None)
         for key, (sym, ok) in _OPS.items():
@@ -47,7 +59,7 @@ def check_fields(cfg: object) -> None:
                                f"{f.metadata[hi]:g}{']' if hi == 'le' else ')'}{unit}")
                 else:
                     allowed = f"{sym} {f.metadata[key]:g}{unit}"
-                raise UsageError(f"{flag_name(f.name)} must be {allowed} (got {value:g})")
+                raise FieldError(f.name, f"must be {allowed} (got {value:g})")
 
 
 def override(cfg: T, **changes: Any) -> T:
@@ -58,6 +70,43 @@ def override(cfg: T, **changes: Any) -> T:
         raise UsageError(f"unknown setting(s) {unknown} for {type(cfg).__name__}; "
                          f"known: {sorted(known)}")
     return dataclasses.replace(cfg, **changes)
+
+
+def parse_settings(items: list[str]) -> dict[str, dict[str, str]]:
+    """`--set PREFIX.KEY=VALUE` items as {prefix: {key: text}}; the values are typed and checked
+    by `typed_settings` against the config they belong to."""
+    out: dict[str, dict[str, str]] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        prefix, dot, key = name.strip().partition(".")
+        if not sep or not dot or not prefix or not key or not value.strip():
+            raise UsageError(f"--set must be PREFIX.KEY=VALUE, e.g. aim.margin=0.4 (got {item!r})")
+        out.setdefault(prefix, {})[key] = value.strip()
+    return out
+
+
+def typed_settings(cls: type[T], prefix: str, given: dict[str, str]) -> T:
+    """`cls` with the `--set` values of `prefix` applied: an unknown key, a value of the wrong
+    type or out of range is one line naming `prefix.key`."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    values: dict[str, Any] = {}
+    for key, text in given.items():
+        if key not in fields:
+            raise UsageError(f"--set {prefix}.{key}: unknown setting; known: "
+                             + ", ".join(f"{prefix}.{k}" for k in fields))
+        kind = type(fields[key].default)
+        try:
+            values[key] = kind(text)
+        except ValueError:
+            raise UsageError(f"--set {prefix}.{key} must be {_KIND_NAMES.get(kind, kind.__name__)}"
+                             f" (got {text!r})") from None
+    try:
+        return cls(**values)
+    except FieldError as exc:
+        raise exc.under(prefix) from None
+
+
+_KIND_NAMES = {float: "a number", int: "an integer", str: "text"}
 
 
 def add_arguments(parser: argparse.ArgumentParser, cls: type, only: list[str]) -> None:

@@ -11,14 +11,16 @@ from harl_aim.control import (  # noqa: F401  (each module registers its control
     sumo_priority,
 )
 from harl_aim.control.base import (
+    NO_COMMAND,
     CONTROLLERS,
     Command,
     Controller,
     check_method,
+    check_settings,
     learned_methods,
     make_controller,
     register_controller,
 )
 
-__all__ = ["CONTROLLERS", "Command", "Controller", "check_method", "learned_methods",
-           "make_controller", "register_controller"]
+__all__ = ["CONTROLLERS", "NO_COMMAND", "Command", "Controller", "check_method", "check_settings",
+           "learned_methods", "make_controller", "register_controller"]

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
+from harl_aim.config import typed_settings
 from harl_aim.errors import UsageError
 from harl_aim.scenario.build import Scenario
 from harl_aim.sim.snapshot import Snapshot
@@ -35,11 +37,24 @@ NO_COMMAND = Command()
 
 
 class Controller(ABC):
-    """Decides, after every simulation step, the speeds of CAVs and/or the signal state."""
+    """Decides, after every simulation step, the speeds of CAVs and/or the signal state.
+
+    A controller with settings names their dataclass in `settings_class` and the prefix of
+    their `--set` keys in `settings_key`, takes an instance as `config` and keeps it in
+    `self.config`; `settings()` is what a run's config.json records."""
 
     name: ClassVar[str]
     signalized: ClassVar[bool] = False
     """True if the controller needs the net with a traffic light on the junction."""
+    settings_key: ClassVar[str | None] = None
+    """Prefix of this controller's settings in `--set` (e.g. "aim"), None if it has none."""
+    settings_class: ClassVar[type | None] = None
+
+    def settings(self) -> dict[str, Any]:
+        """Every setting that shapes this controller's decisions, as plain data."""
+        if self.settings_key is None:
+            return {}
+        return {self.settings_key: dataclasses.asdict(self.config)}
 
     def reset(self, scenario: Scenario, signal_links: np.ndarray | None) -> None:
         """Called once before the first step; signal_links maps link index -> movement."""
@@ -77,12 +92,36 @@ def learned_methods() -> list[str]:
     return sorted(n for n, cls in CONTROLLERS.items() if getattr(cls, "learned", False))
 
 
-def make_controller(name: str, checkpoint: str | None = None) -> Controller:
-    """A fresh controller by name; `checkpoint` is the policy of a learned method."""
+def check_settings(settings: dict[str, dict[str, str]], methods: list[str]) -> None:
+    """Fail in one line unless every `--set` prefix belongs to one of `methods` and every key
+    and value fits its settings."""
+    for m in methods:
+        check_method(m)
+    prefixes: dict[str, list[str]] = {}
+    for name, cls in sorted(CONTROLLERS.items()):
+        if cls.settings_key is not None:
+            prefixes.setdefault(cls.settings_key, []).append(name)
+    for prefix, given in settings.items():
+        users = [m for m in methods if CONTROLLERS[m].settings_key == prefix]
+        if not users:
+            known = "; ".join(f"{p} ({', '.join(ms)})" for p, ms in prefixes.items())
+            raise UsageError(f"--set {prefix}.*: none of {', '.join(methods)} has settings "
+                             f"{prefix!r}; prefixes: {known}")
+        typed_settings(CONTROLLERS[users[0]].settings_class, prefix, given)
+
+
+def make_controller(name: str, checkpoint: str | None = None,
+                    settings: dict[str, dict[str, str]] | None = None) -> Controller:
+    """A fresh controller by name; `checkpoint` is the policy of a learned method, `settings`
+    the `--set` values ({prefix: {key: text}}; prefixes of other controllers are ignored)."""
     check_method(name)
+    cls = CONTROLLERS[name]
     if name in learned_methods():
-        return CONTROLLERS[name](checkpoint=checkpoint)
+        return cls(checkpoint=checkpoint)
     if checkpoint:
         raise UsageError(f"a checkpoint applies to the learned methods only "
                          f"({', '.join(learned_methods())}), not to {name!r}")
-    return CONTROLLERS[name]()
+    given = (settings or {}).get(cls.settings_key) if cls.settings_key else None
+    if given:
+        return cls(config=typed_settings(cls.settings_class, cls.settings_key, given))
+    return cls()

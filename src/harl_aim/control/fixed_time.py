@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.config import check_fields, param
+from harl_aim.config import FieldError, check_fields, param
 from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
 from harl_aim.errors import UsageError
 from harl_aim.scenario.build import Scenario
@@ -35,7 +35,7 @@ class FixedTimeConfig:
     def __post_init__(self) -> None:
         check_fields(self)
         if self.phase_plan not in PHASE_PLANS:
-            raise UsageError(f"--phase-plan must be one of {', '.join(PHASE_PLANS)} "
+            raise FieldError("phase_plan", f"must be one of {', '.join(PHASE_PLANS)} "
                              f"(got {self.phase_plan!r})")
 
 
@@ -61,6 +61,7 @@ def phase_states(net: NetFile, signal_links: np.ndarray, plan: str) -> list[tupl
 @register_controller("fixed-time")
 class FixedTime(Controller):
     signalized = True
+    settings_key, settings_class = "fixed_time", FixedTimeConfig
 
     def __init__(self, config: FixedTimeConfig | None = None) -> None:
         self.config = config or FixedTimeConfig()

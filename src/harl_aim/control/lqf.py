@@ -49,6 +49,7 @@ def queue_lengths(snap: Snapshot, phase_of_movement: np.ndarray, n_phases: int,
 @register_controller("lqf")
 class LongestQueueFirst(Controller):
     signalized = True
+    settings_key, settings_class = "lqf", LQFConfig
 
     def __init__(self, config: LQFConfig | None = None) -> None:
         self.config = config or LQFConfig()
