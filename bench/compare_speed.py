@@ -8,20 +8,17 @@ import tempfile
 import time
 from pathlib import Path
 
-from harl_aim import compare
-from harl_aim.config import override
 from harl_aim.evaluate import RunConfig
-from harl_aim.scenario import ScenarioConfig
+from harl_aim.experiments import runner
+from harl_aim.experiments.grid import GridConfig
 
 METHODS = ("fixed-time", "lqf")
 FLOW = 900.0
 
 
-def grid(out: Path, seeds: int, duration: float) -> list[compare.RunSpec]:
-    scenario = ScenarioConfig(flow=FLOW)
-    return [compare.RunSpec(m, FLOW, s, override(RunConfig(duration=duration), method=m, seed=s),
-                            scenario, compare.run_folder(out, m, FLOW, s))
-            for m in METHODS for s in range(1, seeds + 1)]
+def grid(out: Path, seeds: int, duration: float) -> list[runner.RunSpec]:
+    return GridConfig(methods=METHODS, flows=(FLOW,), seeds=seeds,
+                      run=RunConfig(duration=duration)).specs(out)
 
 
 def main() -> None:
@@ -34,7 +31,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory(prefix="compare_speed_") as tmp:
             specs = grid(Path(tmp), args.seeds, args.duration)
             started = time.perf_counter()
-            results = compare.run_all(specs, workers, None, progress=False)
+            results = runner.run_all(specs, workers, None, progress=False)
             walls[workers] = time.perf_counter() - started
             assert all(r["ok"] for r in results), results
         print(f"{len(specs)} runs ({', '.join(METHODS)} at {FLOW:g} veh/lane/h, "

@@ -71,7 +71,7 @@ def run_bare(scenario: Scenario, steps: int) -> Result:
     """libsumo alone on the signalized config, running the fixed-time plan natively."""
     import libsumo
 
-    from harl_aim.sim.tools import binary
+    from harl_aim.scenario.tools import binary
 
     libsumo.start([binary("sumo"), "-c", str(scenario.sumocfg_signalized)])
     try:

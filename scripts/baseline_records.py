@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from harl_aim.scenario import WINDOW_START_M
+
 
 def main(out: Path) -> None:
     pooled: dict[tuple[float, str], dict[str, list]] = defaultdict(lambda: defaultdict(list))
@@ -26,7 +28,7 @@ def main(out: Path) -> None:
         t = np.array([float(r["t_cross_s"]) for r in rows])
         pooled[(flow, method)]["t"].extend(t.tolist())
         pooled[(flow, method)]["backlog"].append(json.loads(metrics_file.read_text())["backlog"])
-    free_flow = (30.0 + 20.8) / 15.0  # straight movement of the default junction [s]
+    free_flow = (WINDOW_START_M + 20.8) / 15.0  # straight movement of the default junction [s]
     print("| flow | method | vehicles | t_cross p50 [s] | p90 [s] | held (> 2x free flow) "
           "| backlog at end (mean) |")
     print("|---|---|---|---|---|---|---|")

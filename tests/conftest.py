@@ -1,4 +1,6 @@
-"""Shared fixtures: the default generated intersection, built once per test session."""
+"""Shared fixtures: the default generated intersection, built once per test session.
+
+Building it runs netconvert, so a test that uses `default_scenario` is marked `sumo`."""
 
 from __future__ import annotations
 

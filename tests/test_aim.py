@@ -5,11 +5,10 @@ import numpy as np
 import pytest
 
 from harl_aim.control import make_controller
-from harl_aim.control.aim import ConflictSchedule, travel_time
-from harl_aim.control.fcfs_vtl_platoon import MAX_PLATOON
+from harl_aim.control.aim import MAX_PLATOON, ConflictSchedule, travel_time
 from harl_aim.evaluate import RunConfig, control_step
 from harl_aim.metrics import Recorder
-from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.scenario import WINDOW_START_M, ScenarioConfig, build_scenario
 from harl_aim.scenario.demand import Demand
 from harl_aim.sim.simulation import Simulation
 from harl_aim.sim.snapshot import Snapshot
@@ -58,9 +57,10 @@ def _snap(t, index, movement, dist, speed):
     z = np.zeros(n)
     return Snapshot(t, np.array(index), np.zeros(n, bool), np.array(movement), np.zeros((n, 2)),
                     np.array(speed, float), z, np.zeros(n, np.int64), np.array(dist, float),
-                    np.zeros(n, bool), z, np.zeros(0, np.int64), np.zeros(0, np.int64), (), 0)
+                    z, np.zeros(0, np.int64), np.zeros(0, np.int64), (), 0)
 
 
+@pytest.mark.sumo
 @pytest.mark.parametrize(("method", "later_granted"), [("fcfs-vtl", False),
                                                         ("reservation", True)])
 def test_strict_fcfs_holds_a_later_conflicting_request(tmp_path, method, later_granted):
@@ -105,11 +105,12 @@ def test_lone_cav_under_reservation_crosses_near_free_flow(tmp_path):
     demand = Demand(depart=np.array([1.0]), movement=np.array([movement]),
                     is_hv=np.array([False]))
     sc, _, rec, _ = _run(tmp_path, "reservation", demand=demand, duration=60.0)
-    free_flow = (30.0 + sc.net.movements[movement].path_length) / 15.0
+    free_flow = (WINDOW_START_M + sc.net.movements[movement].path_length) / 15.0
     assert rec.t_exit[0] - rec.t_enter[0] == pytest.approx(free_flow, abs=0.2)
 
 
-def test_platoon_forming_without_sumo(tmp_path):
+@pytest.mark.sumo
+def test_platoon_forming_without_a_simulation(tmp_path):
     """Ten CAVs queued 7 m apart in one lane, then one far behind: the platoon takes the
     first eight (the cap), and a follower after a long gap never joins."""
     n = 11

@@ -1,5 +1,6 @@
 """`harl-aim compare`: bad input, a small grid on Ray, restart, interruption, tables."""
 
+import contextlib
 import json
 import os
 import signal
@@ -70,41 +71,50 @@ def test_grid_runs_tables_and_restart(tmp_path):
     assert json.loads(metrics.read_text())["method"] == "lqf"
 
 
-def _interrupt_a_comparison(out: Path) -> tuple[int, str, list[Path]]:
+def _as_from_a_terminal() -> None:
+    # a suite run as a background job (`pytest &`, nohup) starts with SIGINT ignored, and a
+    # child inherits that: it would never see the Ctrl-C (it ran on, exit 0, or past the timeout)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _still_running(session: int) -> list[str]:
+    """Live processes of the session the comparison was started in, at any depth."""
+    ps = subprocess.run(["ps", "-eo", "sid=,pid=,stat=,args="], capture_output=True, text=True)
+    return [line for line in ps.stdout.splitlines()
+            if line.split()[0] == str(session) and not line.split()[2].startswith("Z")]
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("when", ["starting", "running"])
+def test_ctrl_c_leaves_no_half_written_results(tmp_path, when):
+    out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "harl_aim.cli", "compare", "--no-progress", "--methods",
          "fixed-time", "--flows", "900", "--seeds", "2", "--duration", "3600",
          "--out", str(out), "--workers", "2"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True)
-    deadline = time.time() + 180  # until Ray is up and a run is simulating (slow when loaded)
-    while time.time() < deadline and not list(out.glob("runs/*/*/.*.tmp-*")):
-        assert proc.poll() is None
-        time.sleep(0.5)
-    time.sleep(2.0)
-    os.killpg(proc.pid, signal.SIGINT)
+        start_new_session=True, preexec_fn=_as_from_a_terminal)
     try:
-        _, err = proc.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        _, err = proc.communicate()
-        err += "\n(no exit 120 s after Ctrl-C)"
-    return proc.returncode, err, [p for p in out.rglob("*") if p.is_file()]
-
-
-@pytest.mark.sumo
-@pytest.mark.xfail(strict=False, reason="known: passes alone and with its file, but not late in "
-                   "the full suite on the 2-core VM (hang or exit 0 after Ctrl-C); under study")
-def test_ctrl_c_leaves_no_half_written_results(tmp_path):
-    # A second try only when the first ends otherwise: on this 2-core VM, late in the full
-    # suite, Ray's processes (which get the same signal) have twice made one try end
-    # differently (a hang, an exit 0) while the same test alone passed every time.
-    for attempt in range(2):
-        out = tmp_path / f"try{attempt}"
-        code, err, leftovers = _interrupt_a_comparison(out)
-        if code == 130:
-            break
-    assert code == 130, err
-    assert "interrupted; 0 of 2 runs are complete" in err
-    assert leftovers == [], leftovers
-    assert not (out / "tables").exists()
+        assert "2 to run" in proc.stdout.readline()
+        if when == "starting":
+            time.sleep(2.0)  # Ray is being imported or started
+        else:
+            deadline = time.time() + 180  # until a run is simulating (slow when loaded)
+            while not list(out.glob("runs/*/*/.*.tmp-*")):
+                if proc.poll() is not None:
+                    pytest.fail(f"ended before Ctrl-C:\n{proc.stderr.read()}")
+                assert time.time() < deadline, "no run started in 180 s"
+                time.sleep(0.5)
+            time.sleep(2.0)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130, err
+        assert err.strip().splitlines() == [
+            "harl-aim: interrupted; 0 of 2 runs are complete, the same command continues"], err
+        assert _still_running(proc.pid) == []
+        assert [p for p in out.rglob("*") if p.is_file()] == []
+        assert not (out / "tables").exists()
+    finally:
+        for line in _still_running(proc.pid):  # what a failure left, so it does not run on
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(int(line.split()[1]), signal.SIGKILL)

@@ -4,9 +4,10 @@ import itertools
 
 import numpy as np
 import pytest
-import sumolib
 
 from harl_aim.scenario.conflicts import CROSSING, MERGE, compute_conflict_points
+
+pytestmark = pytest.mark.sumo  # every test reads the netconvert-built default junction
 
 
 def test_count_by_kind(default_scenario):
@@ -53,6 +54,8 @@ def _dense(points: np.ndarray, step: float = 0.02) -> np.ndarray:
 def test_matches_brute_force_from_sumolib_shapes(default_scenario):
     """Resample every movement's internal-lane shapes (read with sumolib) every 2 cm and find
     the places where two paths come within 5 cm: these must be exactly our conflict points."""
+    import sumolib  # here, not at the top: the module is collected without SUMO too
+
     net = sumolib.net.readNet(str(default_scenario.net.path), withInternal=True)
     movements = default_scenario.net.movements
     paths = [_dense(np.concatenate([np.array(net.getLane(lane).getShape())

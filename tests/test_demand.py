@@ -1,10 +1,13 @@
 """Seeded Poisson demand: rates, shares, determinism, and lane/movement consistency."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from harl_aim.scenario.demand import lane_choices, poisson_demand
+
+pytestmark = pytest.mark.sumo  # every test draws on the netconvert-built default junction
 
 
 def test_rate_and_shares(default_scenario):

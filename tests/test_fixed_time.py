@@ -5,6 +5,8 @@ import pytest
 
 from harl_aim.control.fixed_time import FixedTime, FixedTimeConfig, phase_states
 
+pytestmark = pytest.mark.sumo  # every test runs on the netconvert-built default junction
+
 
 def _links(net):
     return np.array([m.index for m in net.movements])  # one link per movement

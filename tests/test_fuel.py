@@ -4,7 +4,6 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-import sumolib
 
 from harl_aim.control import make_controller
 from harl_aim.evaluate import RunConfig, run_scenario
@@ -15,6 +14,8 @@ pytestmark = pytest.mark.sumo
 
 
 def test_fuel_matches_sumo_outputs(tmp_path):
+    import sumolib  # here, not at the top: the module is collected without SUMO too
+
     run = RunConfig(duration=120.0, warmup=0.0)
     sc = build_scenario(ScenarioConfig(flow=300.0), tmp_path, end_time=run.end_time, seed=2)
     emissions, tripinfo = tmp_path / "emissions.xml", tmp_path / "tripinfo.xml"

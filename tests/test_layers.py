@@ -25,7 +25,7 @@ def _rank(package: str) -> int:
 
 
 def test_the_contract_orders_the_packages_as_designed():
-    order = ["harl_aim.cli", "harl_aim.compare", "harl_aim.evaluate", "harl_aim.env",
+    order = ["harl_aim.cli", "harl_aim.experiments", "harl_aim.evaluate", "harl_aim.env",
              "harl_aim.rl", "harl_aim.reservation", "harl_aim.sim", "harl_aim.scenario",
              "harl_aim.errors"]
     assert [_rank(p) for p in order] == sorted(_rank(p) for p in order)

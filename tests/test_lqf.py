@@ -23,8 +23,8 @@ def _snap(t, movement, dist, speed):
     z = np.zeros(n)
     return Snapshot(t, np.arange(n), np.ones(n, bool), np.array(movement, dtype=np.int64),
                     np.zeros((n, 2)), np.array(speed, float), z, np.zeros(n, np.int64),
-                    np.array(dist, float), np.zeros(n, bool), z, np.zeros(0, np.int64),
-                    np.zeros(0, np.int64), (), 0)
+                    np.array(dist, float), z, np.zeros(0, np.int64), np.zeros(0, np.int64),
+                    (), 0)
 
 
 def test_queue_counts_only_slow_vehicles_in_range_before_the_line():
@@ -35,6 +35,7 @@ def test_queue_counts_only_slow_vehicles_in_range_before_the_line():
     assert list(queue_lengths(snap, phase_of, 2, LQFConfig())) == [2, 1]
 
 
+@pytest.mark.sumo
 def test_switches_only_after_min_green_through_yellow_and_all_red(default_scenario):
     ctrl = LongestQueueFirst(LQFConfig(min_green=10.0, yellow=3.0, all_red=2.0))
     links = np.array([m.index for m in default_scenario.net.movements])

@@ -3,13 +3,16 @@
 from collections import Counter
 
 import pytest
-import sumolib
 
 from harl_aim.scenario.network import APPROACHES
+
+pytestmark = pytest.mark.sumo  # netconvert builds the net, sumolib reads it
 
 
 @pytest.fixture(scope="module")
 def net(default_scenario):
+    import sumolib  # here, not at the top: the module is collected without SUMO too
+
     return sumolib.net.readNet(str(default_scenario.net.path), withInternal=True)
 
 

@@ -8,8 +8,8 @@ import pytest
 from harl_aim.reservation import ReservationBuilder
 from harl_aim.rl.observations import ObservationBuilder
 from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.scenario.tools import netconvert
 from harl_aim.sim.simulation import Simulation
-from harl_aim.sim.tools import netconvert
 
 pytestmark = pytest.mark.sumo
 

@@ -8,7 +8,7 @@ import pytest
 
 from harl_aim.control import CONTROLLERS, make_controller
 from harl_aim.evaluate import RunConfig, run_scenario
-from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.scenario import WINDOW_START_M, ScenarioConfig, build_scenario
 from harl_aim.scenario.demand import Demand
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -24,7 +24,7 @@ def test_readme_controller_example(tmp_path):
         run = RunConfig(duration=60.0, warmup=0.0)
         sc = build_scenario(ScenarioConfig(), tmp_path, end_time=60.0, seed=1, demand=demand)
         rec = run_scenario(sc, make_controller("crawl"), run)
-        free_flow = (30.0 + sc.net.movements[1].path_length) / 15.0
+        free_flow = (WINDOW_START_M + sc.net.movements[1].path_length) / 15.0
         # held at 5 m/s from 50 m before the stop line: far slower than free flow
         assert rec.t_exit[0] - rec.t_enter[0] > 2.5 * free_flow
     finally:

@@ -6,7 +6,7 @@ import pytest
 
 from harl_aim.report import paper
 from harl_aim.report.plots import conflict_occupancy, plot_bars, plot_sweep, plot_training
-from harl_aim.rl.hierarchical import history_csv
+from harl_aim.rl.trainer import history_csv
 from harl_aim.scenario import ScenarioConfig, build_scenario
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -36,6 +36,7 @@ def test_paper_tables_put_the_papers_figures_beside_ours(tmp_path):
     assert r"\begin{tabular}" in (tmp_path / "paper_flow1200.tex").read_text()
 
 
+@pytest.mark.sumo
 def test_conflict_occupancy_counts_vehicle_bodies_on_points(tmp_path):
     sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
     cp = sc.conflicts

@@ -1,6 +1,7 @@
 """Algorithm 1 (the expected reservation table) on hand-made cases, then its invariants."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -81,6 +82,7 @@ vehicles = st.lists(st.tuples(st.integers(0, 15), st.floats(-30.0, 250.0),
                               st.floats(0.0, 15.0)), min_size=1, max_size=40)
 
 
+@pytest.mark.sumo
 @settings(max_examples=60, deadline=None)
 @given(vehicles)
 def test_invariants_on_the_default_junction(default_scenario, vs):

@@ -6,7 +6,7 @@ SUMO for each value directly and compares."""
 import numpy as np
 import pytest
 
-from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.scenario import WINDOW_START_M, ScenarioConfig, build_scenario
 from harl_aim.scenario.demand import vehicle_id
 from harl_aim.sim.simulation import Simulation
 
@@ -38,7 +38,7 @@ def test_snapshot_matches_sumo_getters(tmp_path, signalized):
             read = ~np.isnan(snap.fuel_rate)
             fuel = [veh.getFuelConsumption(ids[j]) for j in np.flatnonzero(read)]
             np.testing.assert_allclose(snap.fuel_rate[read], fuel)
-            assert np.all(read == ((snap.dist_to_stop <= 30.0)
+            assert np.all(read == ((snap.dist_to_stop <= WINDOW_START_M)
                                    & (snap.dist_to_stop > -sim.lanes.path_length[snap.movement])))
             checked += len(ids)
     assert checked > 2000

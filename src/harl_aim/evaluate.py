@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from harl_aim.io import atomic_write_json, atomic_write_text
 from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
 from harl_aim.metrics.trace import Trace
-from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
+from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
 from harl_aim.sim.simulation import Simulation
 from harl_aim.sim.snapshot import Snapshot
 
@@ -28,8 +29,8 @@ class RunConfig:
     warmup: float = param(300.0, "simulated time before measuring starts", "s", ge=0, le=86400)
     step_length: float = param(0.1, "SUMO step length", "s", gt=0, le=1)
     seed: int = param(1, "seed of the demand and of SUMO", "", ge=0, lt=2**31)
-    window_start: float = param(30.0, "start of the t_cross window before the stop line", "m",
-                                gt=0)
+    window_start: float = param(WINDOW_START_M,
+                                "start of the t_cross window before the stop line", "m", gt=0)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -77,16 +78,23 @@ def control_step(sim: Simulation, controller: Controller, rec: Recorder) -> Snap
 
 def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
              net_file: Path | None = None, checkpoint: str | None = None,
+             settings: dict[str, dict[str, str]] | None = None,
              trace: Trace | None = None) -> Summary:
     """Evaluate one method once and write vehicles.csv, metrics.json and config.json to `out`;
-    `checkpoint` is the policy of a learned method (default: the shipped one); with a `trace`,
-    also trace.csv."""
-    # an unknown name or an unreadable policy fails before anything is written
-    controller = make_controller(run.method, checkpoint)
+    `checkpoint` is the policy of a learned method (default: the shipped one), `settings` the
+    controller's `--set` values; with a `trace`, also trace.csv."""
+    # an unknown name, a bad setting or an unreadable policy fails before anything is written
+    controller = make_controller(run.method, checkpoint, settings)
     out = Path(out)
-    scenario = build_scenario(scenario_cfg, out / "scenario", end_time=run.end_time,
-                              seed=run.seed, step_length=run.step_length, net_file=net_file)
-    rec = run_scenario(scenario, controller, run, gui=gui, trace=trace)
+    fresh = not out.exists()
+    try:
+        scenario = build_scenario(scenario_cfg, out / "scenario", end_time=run.end_time,
+                                  seed=run.seed, step_length=run.step_length, net_file=net_file)
+        rec = run_scenario(scenario, controller, run, gui=gui, trace=trace)
+    except BaseException:
+        if fresh:  # a run refused or stopped before its results: leave nothing behind
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     if trace is not None:
         trace.write(out / "trace.csv")
     summary = summarize(rec, run.warmup, run.end_time)
@@ -96,7 +104,7 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
     atomic_write_json(out / "config.json", {
         "run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
         "vehicles": dataclasses.asdict(scenario.vehicles),
-        "net": str(net_file) if net_file else "generated",
+        "net": str(net_file) if net_file else "generated", "controller": controller.settings(),
         **({"policy": policy} if (policy := policy_identity(run.method, checkpoint)) else {})})
     atomic_write_json(out / "metrics.json", {"method": run.method, **summary_dict(summary)})
     return summary

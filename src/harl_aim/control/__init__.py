@@ -11,8 +11,8 @@ from harl_aim.control import (  # noqa: F401  (each module registers its control
     sumo_priority,
 )
 from harl_aim.control.base import (
-    NO_COMMAND,
     CONTROLLERS,
+    NO_COMMAND,
     Command,
     Controller,
     check_method,

@@ -24,6 +24,38 @@ from harl_aim.control.base import Command, Controller
 from harl_aim.scenario.build import Scenario
 from harl_aim.sim.snapshot import Snapshot
 
+MAX_PLATOON = 8
+"""Most vehicles granted together on one request [vehicles]: the paper's platoon size, also the
+cap on the HVs that follow a granted vehicle in `fcfs-vtl`."""
+
+HV_WAITING_SPEED_M_S = 0.5
+"""An HV near the line below this speed [m/s] is waiting there and may ask (docs/design.md):
+"nearly stopped", not 0, because an IDM driver closes in on a red light ever more slowly and
+would take long to reach exactly 0."""
+
+PLATOON_SPEED_FLOOR_M_S = 1.0
+"""Speed [m/s] below which a follower's time headway is taken at this speed when it is checked
+for a platoon: a stopped queue would otherwise get no headway term at all, only the slack."""
+
+PLATOON_GAP_SLACK_M = 12.0
+"""Front-to-front gap [m] a follower may have beyond its time headway and still join a
+platoon (docs/design.md, "1.5 s at their speed plus 12 m"): more than a standing queue's
+spacing (5 m vehicle + 2 m gap), so a queue waiting at the line leaves as one platoon even
+where its gaps have opened a little."""
+
+FOLLOWER_SLOW_HEADWAY_FACTOR = 2
+"""A follower's latest line time trails its predecessor's by this many `follower_headway`s
+(docs/design.md, "plus 3 s"): in the latest case a follower moves off from standstill only
+once its predecessor has pulled away, so its lag exceeds one headway; two is the margin kept."""
+
+SPEED_EPS_M_S = 1e-9
+"""Speeds [m/s] closer than this are equal, and speeds are floored at it before dividing: a
+guard against rounding and division by zero, far below any speed SUMO resolves."""
+
+TIME_EPS_S = 1e-9
+"""Tolerance [s] of the retry-time check: a retry due now, whose time rounds a hair above the
+simulation clock, is not put off by a step."""
+
 
 @dataclass(frozen=True)
 class AIMConfig:
@@ -59,13 +91,13 @@ def travel_time(s: np.ndarray, v0: float, v_cruise: float, accel: float,
     """Time [s] to travel distances `s` [m] starting at v0, changing speed at `accel` (or
     `decel` when slowing) to `v_cruise`, then keeping it."""
     s = np.maximum(np.asarray(s, dtype=float), 0.0)
-    if abs(v_cruise - v0) < 1e-9:
-        return s / max(v0, 1e-9)
+    if abs(v_cruise - v0) < SPEED_EPS_M_S:
+        return s / max(v0, SPEED_EPS_M_S)
     rate = accel if v_cruise > v0 else -decel
     t1 = (v_cruise - v0) / rate
     s1 = (v_cruise ** 2 - v0 ** 2) / (2 * rate)
     t_during = (-v0 + np.sqrt(np.maximum(v0 ** 2 + 2 * rate * s, 0.0))) / rate
-    return np.where(s <= s1, t_during, t1 + (s - s1) / max(v_cruise, 1e-9))
+    return np.where(s <= s1, t_during, t1 + (s - s1) / max(v_cruise, SPEED_EPS_M_S))
 
 
 class ConflictSchedule:
@@ -116,15 +148,13 @@ class AIMController(Controller):
     """Reservation over conflict points; subclasses choose the order and the grouping."""
 
     signalized = True  # the signal is the HVs' virtual traffic light
+    settings_key, settings_class = "aim", AIMConfig
     strict_fcfs = False
     """True: a request waits while an earlier, conflicting request waits."""
     group = "single"
     """'single', 'hv-followers' (HVs behind the granted vehicle, up to the next CAV) or
     'platoon' (followers of either kind whose line times are close)."""
     max_group = 1
-
-    def __init__(self, config: AIMConfig | None = None) -> None:
-        self.config = config or AIMConfig()
 
     def reset(self, scenario: Scenario, signal_links: np.ndarray | None) -> None:
         super().reset(scenario, signal_links)
@@ -172,7 +202,8 @@ class AIMController(Controller):
         line_slow = now + float(travel_time(dist, speed, v_cruise, cfg.hv_slow_accel, cfg.decel))
         if after is not None:
             line_fast = max(line_fast, after.line_fast + cfg.follower_headway)
-            line_slow = max(line_slow, after.line_slow + 2 * cfg.follower_headway)
+            line_slow = max(line_slow, after.line_slow
+                            + FOLLOWER_SLOW_HEADWAY_FACTOR * cfg.follower_headway)
         start = line_fast + np.maximum(near, 0.0) / v_cruise - cfg.margin
         end = line_slow + travel_time(far, 0.0, v_cruise, cfg.hv_slow_accel, cfg.decel) \
             + cfg.margin
@@ -205,7 +236,7 @@ class AIMController(Controller):
                 continue
             blocked = True
             is_hv = demand.is_hv[k[row]]
-            ready = (d[row] <= cfg.hv_wait_distance and v[row] < 0.5) if is_hv \
+            ready = (d[row] <= cfg.hv_wait_distance and v[row] < HV_WAITING_SPEED_M_S) if is_hv \
                 else d[row] <= cfg.request_distance
             if ready:
                 asking.append(row)
@@ -216,7 +247,7 @@ class AIMController(Controller):
         waiting_movements: list[int] = []
         for row in asking:
             vid = int(k[row])
-            if self._next_ask[vid] > now + 1e-9:
+            if self._next_ask[vid] > now + TIME_EPS_S:
                 waiting_movements.append(int(m[row]))
                 continue
             if self.strict_fcfs and any(self.conflicting[m[row], w] or m[row] == w
@@ -256,7 +287,9 @@ class AIMController(Controller):
             if self.group == "hv-followers" and not demand.is_hv[snap.index[r]]:
                 break
             gap = snap.dist_to_stop[r] - snap.dist_to_stop[group[-1]]
-            if gap > self.config.follower_headway * max(snap.speed[r], 1.0) + 12.0:
+            headway = self.config.follower_headway * max(snap.speed[r],
+                                                         PLATOON_SPEED_FLOOR_M_S)
+            if gap > headway + PLATOON_GAP_SLACK_M:
                 break
             group.append(r)
         return group

@@ -12,6 +12,7 @@ import numpy as np
 
 from harl_aim.config import typed_settings
 from harl_aim.errors import UsageError
+from harl_aim.registry import register
 from harl_aim.scenario.build import Scenario
 from harl_aim.sim.snapshot import Snapshot
 
@@ -50,6 +51,10 @@ class Controller(ABC):
     """Prefix of this controller's settings in `--set` (e.g. "aim"), None if it has none."""
     settings_class: ClassVar[type | None] = None
 
+    def __init__(self, config: Any = None) -> None:
+        if self.settings_class is not None:
+            self.config = config if config is not None else self.settings_class()
+
     def settings(self) -> dict[str, Any]:
         """Every setting that shapes this controller's decisions, as plain data."""
         if self.settings_key is None:
@@ -70,15 +75,7 @@ CONTROLLERS: dict[str, Callable[[], Controller]] = {}
 
 def register_controller(name: str) -> Callable[[type[Controller]], type[Controller]]:
     """Class decorator: make a controller available to `make_controller` and the CLI by name."""
-
-    def add(cls: type[Controller]) -> type[Controller]:
-        if name in CONTROLLERS:
-            raise ValueError(f"controller {name!r} is already registered")
-        cls.name = name
-        CONTROLLERS[name] = cls
-        return cls
-
-    return add
+    return register(CONTROLLERS, name, "controller", "name")
 
 
 def check_method(name: str) -> None:

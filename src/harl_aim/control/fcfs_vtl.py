@@ -6,7 +6,7 @@ behind a granted vehicle (up to the next CAV) follow it through on the same gran
 
 from __future__ import annotations
 
-from harl_aim.control.aim import AIMController
+from harl_aim.control.aim import MAX_PLATOON, AIMController
 from harl_aim.control.base import register_controller
 
 
@@ -14,4 +14,4 @@ from harl_aim.control.base import register_controller
 class FCFSVirtualTrafficLight(AIMController):
     strict_fcfs = True
     group = "hv-followers"
-    max_group = 8
+    max_group = MAX_PLATOON

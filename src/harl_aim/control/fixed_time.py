@@ -17,7 +17,6 @@ import numpy as np
 
 from harl_aim.config import FieldError, check_fields, param
 from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
-from harl_aim.errors import UsageError
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.netfile import NetFile
 from harl_aim.sim.snapshot import Snapshot
@@ -62,9 +61,6 @@ def phase_states(net: NetFile, signal_links: np.ndarray, plan: str) -> list[tupl
 class FixedTime(Controller):
     signalized = True
     settings_key, settings_class = "fixed_time", FixedTimeConfig
-
-    def __init__(self, config: FixedTimeConfig | None = None) -> None:
-        self.config = config or FixedTimeConfig()
 
     def reset(self, scenario: Scenario, signal_links: np.ndarray | None) -> None:
         super().reset(scenario, signal_links)

@@ -51,9 +51,6 @@ class LongestQueueFirst(Controller):
     signalized = True
     settings_key, settings_class = "lqf", LQFConfig
 
-    def __init__(self, config: LQFConfig | None = None) -> None:
-        self.config = config or LQFConfig()
-
     def reset(self, scenario: Scenario, signal_links: np.ndarray | None) -> None:
         super().reset(scenario, signal_links)
         self.states = phase_states(scenario.net, signal_links, "two-phase")

@@ -132,6 +132,7 @@ class IntersectionEnv(ParallelEnv):
         for a in new if not truncate else []:  # joined this step: nothing happened to it yet
             rewards[a], terminations[a], truncations[a] = 0.0, False, False
             infos[a] = {"collision": False}
+        obs = {a: o for a, o in obs.items() if a in rewards}  # never to an agent already gone
         return obs, rewards, terminations, truncations, infos
 
 

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from harl_aim.scenario.config import WINDOW_START_M
 from harl_aim.sim.snapshot import Collision, Snapshot
 
 
 class Recorder:
     def __init__(self, n_vehicles: int, path_length: np.ndarray, step_length: float,
-                 window_start: float = 30.0) -> None:
+                 window_start: float = WINDOW_START_M) -> None:
         self.step_length = step_length
         self.window_start = window_start
         self.path_length = path_length

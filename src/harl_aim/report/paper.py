@@ -15,10 +15,6 @@ from harl_aim.io import atomic_write_text
 from harl_aim.report.compare_tables import cells, fmt_cell
 from harl_aim.report.table import COLUMNS
 
-PAPER_NAMES = {"fixed-time": "Fixed time signal", "lqf": "LQF signal", "fcfs-vtl": "FCFS-VTL",
-               "fcfs-vtl-platoon": "FCFS-VTL(Platoon)", "sac": "single-agent RL",
-               "harl": "Proposed method"}
-
 # flow -> method -> (C [1/h], t_cross [s], std_t [s], F [ml/veh])
 PAPER: dict[float, dict[str, tuple[float, float, float, float]]] = {
     450.0: {"fixed-time": (0, 46.97, 48.24, 59.34), "lqf": (0, 13.80, 9.64, 19.81),

@@ -66,7 +66,7 @@ class ReservationTable:
         return self.clash | self.clashed
 
 
-class _Paths:
+class _PathConflictPoints:
     """Flat arrays of every movement's conflict points in path order (built once per net)."""
 
     def __init__(self, conflicts: ConflictPoints) -> None:
@@ -83,7 +83,7 @@ class ReservationBuilder:
     """Builds the table of one junction from snapshots; the path arrays are made once."""
 
     def __init__(self, conflicts: ConflictPoints, cfg: ReservationConfig | None = None) -> None:
-        self.paths = _Paths(conflicts)
+        self.paths = _PathConflictPoints(conflicts)
         self.cfg = cfg or ReservationConfig()
 
     def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
@@ -95,7 +95,7 @@ class ReservationBuilder:
                       assigned_before)
 
 
-def _build(paths: _Paths, cfg: ReservationConfig, movement: np.ndarray,
+def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndarray,
            dist_to_stop: np.ndarray, speed: np.ndarray, length: float | np.ndarray,
            assigned_before: np.ndarray | None) -> ReservationTable:
     n, horizon = len(movement), cfg.horizon

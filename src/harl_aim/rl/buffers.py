@@ -1,8 +1,9 @@
 """Replay memory over preallocated arrays; batches are named tuples. A transition's `done` is a
 termination (the agent's task ended). A truncation (the episode's time limit) never makes a
-transition done: the trainer drops a decision cut by the end of an episode instead of storing
-it (rl/trainer.py, `Transitions`), so no stored transition needs SB3's `timeouts` flag. A task
-that ends exactly at the time limit is still a termination."""
+transition done: it is stored as not terminal, so its next state is bootstrapped (gym_check.py),
+or not stored at all (the traffic trainer drops a decision cut by the end of an episode,
+rl/trainer.py `Transitions`). Either way no stored transition needs SB3's `timeouts` flag. A
+task that ends exactly at the time limit is still a termination."""
 
 from __future__ import annotations
 

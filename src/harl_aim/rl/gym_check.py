@@ -32,8 +32,9 @@ def train_and_evaluate(env_id: str = "Pendulum-v1", steps: int = 20_000,
         else:
             action = agent.act(obs[None])[0]
         next_obs, reward, terminated, truncated, _ = env.step(action)
+        # a time-limit truncation is stored as not terminal: its next state is bootstrapped
         buffer.add(obs[None], action[None], np.array([reward]), next_obs[None],
-                   np.array([float(terminated)]), np.array([float(truncated)]))
+                   np.array([float(terminated)]))
         obs = next_obs
         if terminated or truncated:
             obs, _ = env.reset()

@@ -11,7 +11,8 @@ its reservation table (the paper's section "Hierarchical adversarial mechanism")
 Vehicle features, all in [0, 1] or [-1, 1]: x and y relative to the junction centre over
 `position_scale` (clipped to [-1, 1]), speed over the vehicles' maximum speed ([0, 1]),
 heading in degrees over 360 ([0, 1)), is-left-turn (0/1), in-conflict (0/1). The upper actions
-a1, a3 are appended by the decision process (rl/process.py). The choices behind each are in docs/design.md ("Observations").
+a1, a3 are appended by the decision process (rl/process.py). The choices behind each are in
+docs/design.md ("Observations").
 """
 
 from __future__ import annotations

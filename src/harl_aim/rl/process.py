@@ -25,6 +25,7 @@ import numpy as np
 
 from harl_aim.config import check_fields, param
 from harl_aim.errors import UsageError
+from harl_aim.registry import register
 from harl_aim.reservation import HOLD, UNASSIGNED, ReservationBuilder, ReservationConfig
 from harl_aim.rl.hierarchy import (
     AGENTS,
@@ -222,15 +223,7 @@ rewards); the CLI, the trainer, the controllers and the plots find them here."""
 def register_learned_method(name: str) -> Callable[[type[DecisionProcess]],
                                                     type[DecisionProcess]]:
     """Class decorator: make a decision process trainable and evaluable by name."""
-
-    def add(cls: type[DecisionProcess]) -> type[DecisionProcess]:
-        if name in LEARNED_METHODS:
-            raise ValueError(f"learned method {name!r} is already registered")
-        cls.method = name
-        LEARNED_METHODS[name] = cls
-        return cls
-
-    return add
+    return register(LEARNED_METHODS, name, "learned method", "method")
 
 
 def learned_method(name: str) -> type[DecisionProcess]:

@@ -9,6 +9,10 @@ from harl_aim.config import check_fields, param
 #: The paper's named demand levels (Tables 4-6) [veh/lane/h].
 FLOW_LEVELS = {"low": 450.0, "medium": 900.0, "high": 1200.0}
 
+WINDOW_START_M = 30.0
+"""Distance before the stop line [m] where the measurement window of t_cross and F starts: the
+paper's 30 m "boundary of intersection area" (docs/design.md, "Crossing window")."""
+
 
 @dataclass(frozen=True)
 class ScenarioConfig:

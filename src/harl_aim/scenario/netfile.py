@@ -55,7 +55,6 @@ class NetFile:
     lanes: dict[str, Lane]
     incoming_edges: tuple[str, ...]
     """Ordered counter-clockwise by the direction they come from, starting from the south."""
-    outgoing_edges: tuple[str, ...]
     movements: tuple[Movement, ...]
 
     @property
@@ -144,16 +143,14 @@ def read_net(path: str | Path) -> NetFile:
         raise UsageError(f"net file {path} has no connections through junction "
                          f"{junction.get('id')}")
 
-    def bearing(edge_id: str, incoming: bool) -> float:
-        # angle of the direction the edge comes from (incoming) or goes to (outgoing), seen
-        # from the junction centre, measured counter-clockwise from the south
+    def bearing(edge_id: str) -> float:
+        # angle of the direction the incoming edge comes from, seen from the junction centre,
+        # measured counter-clockwise from the south
         lane = next(la for la in lanes.values() if la.edge == edge_id)
-        far = lane.shape[0] if incoming else lane.shape[-1]
-        v = far - center
+        v = lane.shape[0] - center
         return float((np.degrees(np.arctan2(v[1], v[0])) + 90.0) % 360.0)
 
-    incoming = tuple(sorted({m.from_edge for m in movements}, key=lambda e: bearing(e, True)))
-    outgoing = tuple(sorted({m.to_edge for m in movements}, key=lambda e: bearing(e, False)))
+    incoming = tuple(sorted({m.from_edge for m in movements}, key=bearing))
     order = {"r": 0, "R": 0, "s": 1, "l": 2, "L": 2, "t": 3}
     movements.sort(key=lambda m: (incoming.index(m.from_edge), m.from_lane,
                                   order.get(m.direction, 4), m.to_lane))
@@ -161,5 +158,4 @@ def read_net(path: str | Path) -> NetFile:
                                ("from_edge", "from_lane", "to_edge", "to_lane", "direction",
                                 "internal_lanes", "path_length")))
                  for i, m in enumerate(movements)]
-    return NetFile(path, junction.get("id"), center, lanes, incoming, outgoing,
-                   tuple(movements))
+    return NetFile(path, junction.get("id"), center, lanes, incoming, tuple(movements))

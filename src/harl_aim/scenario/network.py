@@ -12,7 +12,7 @@ from pathlib import Path
 
 from harl_aim.scenario.config import ScenarioConfig
 from harl_aim.scenario.netfile import read_net
-from harl_aim.sim.tools import netconvert
+from harl_aim.scenario.tools import netconvert
 
 #: Approaches counter-clockwise from the south: name and unit vector pointing away from C.
 APPROACHES = (("S", (0, -1)), ("E", (1, 0)), ("N", (0, 1)), ("W", (-1, 0)))

@@ -1,1 +1,1 @@
-"""The only code that talks to SUMO: binaries, the libsumo/TraCI backend, snapshots, collisions."""
+"""The only code that talks to SUMO: the libsumo/TraCI backend, snapshots, collisions."""

@@ -9,16 +9,12 @@ import numpy as np
 
 from harl_aim.scenario.netfile import NetFile
 
-INCOMING, INTERNAL, OUTGOING, OTHER = 0, 1, 2, 3
-
 
 @dataclass(frozen=True)
 class LaneTable:
     ids: tuple[str, ...]
     """SUMO lane id of each lane code."""
     code: dict[str, int]
-    kind: np.ndarray
-    """(lanes,) INCOMING, INTERNAL, OUTGOING or OTHER."""
     incoming_length: np.ndarray
     """(M,) length of each movement's entrance lane [m]."""
     path_length: np.ndarray
@@ -26,32 +22,30 @@ class LaneTable:
     _lane_key: np.ndarray
     _lane_code: np.ndarray
     _stride: float
-    paths: _Paths
+    paths: _PathPolylines
 
     @classmethod
     def from_net(cls, net: NetFile) -> LaneTable:
         ids = tuple(net.lanes)
         code = {lane: i for i, lane in enumerate(ids)}
-        kind = np.full(len(ids), OTHER)
         stride = 2 * max(la.length for la in net.lanes.values()) + 2 * max(net.path_lengths) + 10
         keys, codes = [], []
         for m in net.movements:
             # each lane of the path, with the distance to the stop line where it begins
-            starts = [(m.from_lane, np.inf, INCOMING)]
+            starts = [(m.from_lane, np.inf)]
             offset = 0.0
             for lane in m.internal_lanes:
-                starts.append((lane, -offset, INTERNAL))
+                starts.append((lane, -offset))
                 offset += net.lanes[lane].length
-            starts.append((m.to_lane, -offset, OUTGOING))
-            for lane, start, k in starts:
-                kind[code[lane]] = k
+            starts.append((m.to_lane, -offset))
+            for lane, start in starts:
                 # a lane holds lane positions (0, length]: dist in [start - length, start)
                 keys.append(m.index * stride - min(start, stride / 2))
                 codes.append(code[lane])
         order = np.argsort(keys, kind="stable")
         incoming = np.array([net.lanes[m.from_lane].length for m in net.movements])
-        return cls(ids, code, kind, incoming, net.path_lengths, np.array(keys)[order],
-                   np.array(codes)[order], stride, _Paths.from_net(net))
+        return cls(ids, code, incoming, net.path_lengths, np.array(keys)[order],
+                   np.array(codes)[order], stride, _PathPolylines.from_net(net))
 
     def lane_at(self, movement: np.ndarray, dist: np.ndarray) -> np.ndarray:
         """Lane code of vehicles `dist` metres before the stop line on their movement's path."""
@@ -71,7 +65,7 @@ class LaneTable:
 
 
 @dataclass(frozen=True)
-class _Paths:
+class _PathPolylines:
     """Each movement's whole path (incoming lane, junction, outgoing lane) as one polyline in
     flat arrays, its vertices keyed by distance to the stop line, so that many vehicles are
     located in one vectorized pass."""
@@ -92,7 +86,7 @@ class _Paths:
     """1 / (dist drop) of the segment starting at each vertex; 0 for empty ones."""
 
     @classmethod
-    def from_net(cls, net: NetFile) -> _Paths:
+    def from_net(cls, net: NetFile) -> _PathPolylines:
         points, dists, first = [], [], [0]
         for m in net.movements:
             lane_in, lane_out = net.lanes[m.from_lane], net.lanes[m.to_lane]

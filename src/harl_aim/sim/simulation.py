@@ -21,10 +21,11 @@ from typing import Any
 import numpy as np
 
 from harl_aim.scenario.build import Scenario
+from harl_aim.scenario.config import WINDOW_START_M
 from harl_aim.scenario.demand import vehicle_id, vehicle_index
-from harl_aim.sim.lanes import INTERNAL, LaneTable
+from harl_aim.scenario.tools import binary
+from harl_aim.sim.lanes import LaneTable
 from harl_aim.sim.snapshot import Collision, Snapshot
-from harl_aim.sim.tools import binary
 
 # speed mode of a CAV while a controller drives it: keep the safe following speed behind the
 # leader on its lane and the acceleration bounds (bits 0-2), ignore right of way and signals
@@ -46,7 +47,7 @@ class Simulation:
     """One SUMO run. Use as a context manager; `step()` advances one step and returns a Snapshot."""
 
     def __init__(self, scenario: Scenario, *, signalized: bool = False, gui: bool = False,
-                 backend: str | None = None, fuel_from: float | None = 30.0,
+                 backend: str | None = None, fuel_from: float | None = WINDOW_START_M,
                  extra_options: dict[str, str] | None = None) -> None:
         """`backend` is "libsumo" (default) or "traci" (always, with `gui`). Fuel is read for
         vehicles from `fuel_from` metres before the stop line to the junction exit, or for
@@ -201,8 +202,7 @@ class Simulation:
             fuel[read] = [self._get_fuel(ids[j]) for j in read.tolist()]
         return Snapshot(
             time=float(sim.getTime()), index=index, is_hv=self._is_hv[index], movement=movement,
-            xy=xy, speed=speed, angle=angle, lane=lane, dist_to_stop=dist,
-            in_junction=self.lanes.kind[lane] == INTERNAL, fuel_rate=fuel,
+            xy=xy, speed=speed, angle=angle, lane=lane, dist_to_stop=dist, fuel_rate=fuel,
             departed=departed, arrived=np.array(arrived, dtype=np.int64),
             collisions=collisions, pending=self._pending(started))
 

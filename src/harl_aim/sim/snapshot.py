@@ -43,8 +43,6 @@ class Snapshot:
     """(N,) lane code; `LaneTable.ids[code]` is SUMO's lane id."""
     dist_to_stop: np.ndarray
     """(N,) distance of the front to the stop line along the path [m]; negative past it."""
-    in_junction: np.ndarray
-    """(N,) front on an internal lane of the intersection."""
     fuel_rate: np.ndarray
     """(N,) fuel consumption over the last step [mg/s]; NaN where it was not read (outside
     the measurement window, unless the simulation reads fuel everywhere)."""

@@ -1,5 +1,5 @@
-"""`harl-aim compare`: every (method, flow, seed) as its own SUMO run, in parallel on Ray, then
-one table per flow. Restartable: a run whose folder holds complete, matching results is kept.
+"""The runner of a grid: every (method, flow, seed) as its own SUMO run, in parallel on Ray.
+Restartable: a run whose folder holds complete, matching results is kept.
 
 Each run is written into a scratch folder and renamed into place when complete, so an
 interrupted comparison leaves finished runs and nothing half-written.
@@ -7,17 +7,20 @@ interrupted comparison leaves finished runs and nothing half-written.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import json
 import os
 import shutil
+import signal
 import socket
-import threading
 import time
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+from harl_aim.control import make_controller
 from harl_aim.control.learned import policy_identity
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
@@ -36,6 +39,8 @@ class RunSpec:
     folder: Path
     checkpoint: str | None = None
     """Policy of a learned method (None: the shipped one; baselines have none)."""
+    settings: dict[str, dict[str, str]] = dataclasses.field(default_factory=dict)
+    """The controllers' `--set` values ({prefix: {key: text}})."""
 
     @property
     def label(self) -> str:
@@ -58,7 +63,16 @@ def is_complete(spec: RunSpec) -> bool:
             and config.get("run") == dataclasses.asdict(spec.run)
             and config.get("scenario") == dataclasses.asdict(spec.scenario)
             and config.get("policy") == policy_identity(spec.method, spec.checkpoint)
+            and config.get("controller") == controller_settings(
+                spec.method, spec.checkpoint, json.dumps(spec.settings, sort_keys=True))
             and (spec.folder / "vehicles.csv").is_file())
+
+
+@functools.cache
+def controller_settings(method: str, checkpoint: str | None, settings: str) -> dict:
+    """What a run's config.json records of its controller's settings (`settings`: the `--set`
+    values as JSON, so the call can be cached)."""
+    return make_controller(method, checkpoint, json.loads(settings)).settings()
 
 
 def execute(spec: RunSpec) -> dict:
@@ -67,7 +81,8 @@ def execute(spec: RunSpec) -> dict:
     shutil.rmtree(scratch, ignore_errors=True)
     started = time.perf_counter()
     try:
-        summary = evaluate(spec.run, spec.scenario, scratch, checkpoint=spec.checkpoint)
+        summary = evaluate(spec.run, spec.scenario, scratch, checkpoint=spec.checkpoint,
+                           settings=spec.settings)
         wall = time.perf_counter() - started
         atomic_write_text(scratch / "run.log", f"{spec.label}\nfinished in {wall:.1f} s wall\n"
                           f"{json.dumps(dataclasses.asdict(summary), indent=2)}\n")
@@ -104,24 +119,31 @@ def check_address(address: str) -> None:
 
 def run_all(specs: list[RunSpec], workers: int, address: str | None,
             progress: bool = True) -> list[dict]:
-    """Run the specs on Ray (a local cluster of `workers` CPUs unless `address` is given)."""
+    """Run the specs on Ray (a local cluster of `workers` CPUs unless `address` is given).
+
+    On Ctrl-C, stops every run before raising KeyboardInterrupt, so that nothing writes into the
+    output folder once the caller has removed the scratch folders.
+    """
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     import logging
 
     import ray
     from tqdm import tqdm
 
-    if address:
-        ray.init(address=address, logging_level=logging.ERROR, log_to_driver=False)
-    else:
-        ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.ERROR,
-                 log_to_driver=False)
-    # one process per run: libsumo holds one simulation per process; a worker killed (Ctrl-C
-    # reaches the whole process group) fails its run instead of starting it again
-    remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(execute)
-    results = []
-    pending = [remote.remote(spec) for spec in specs]
+    results: list[dict] = []
+    pending: list = []
     try:
+        if address:
+            ray.init(address=address, logging_level=logging.ERROR, log_to_driver=False)
+        else:
+            # "local": always a cluster of our own, never one named by RAY_ADDRESS or left behind
+            # by a `ray start` in /tmp/ray, which would refuse num_cpus
+            ray.init(address="local", num_cpus=workers, include_dashboard=False,
+                     logging_level=logging.ERROR, log_to_driver=False)
+        # one process per run: libsumo holds one simulation per process; a run whose worker dies
+        # fails instead of starting again
+        remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(execute)
+        pending = [remote.remote(spec) for spec in specs]
         with tqdm(total=len(specs), desc="runs", unit="run", disable=not progress) as bar:
             while pending:
                 # with a timeout, so that Python sees Ctrl-C between waits: a wait without one
@@ -134,9 +156,45 @@ def run_all(specs: list[RunSpec], workers: int, address: str | None,
                 bar.set_postfix_str(result["label"] + ("" if result["ok"] else " FAILED"))
                 bar.update()
     except KeyboardInterrupt:
-        # Ctrl-C reached Ray's own processes too (the whole process group): cancelling or
-        # shutting down through a dying cluster can block for minutes, so neither is waited for
-        threading.Thread(target=ray.shutdown, daemon=True).start()
+        # a second Ctrl-C must not cut the clean-up short and leave runs going
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if address and pending:
+            _cancel(ray, pending)
+        _kill_started_processes()
         raise
     ray.shutdown()
     return results
+
+
+def _cancel(ray, pending: list) -> None:
+    """Stop our runs on a cluster that outlives us, and give the cancellations time to land."""
+    try:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        ray.wait(pending, num_returns=len(pending), timeout=10.0)
+    except Exception:  # the cluster itself going away must not hide the Ctrl-C
+        pass
+
+
+def _kill_started_processes() -> None:
+    """SIGKILL every process this one started, at any depth, and wait until they are gone.
+
+    Locally that is the whole Ray cluster: GCS and raylet (Ray blocks SIGINT in them, so Ctrl-C
+    does not stop them) and the raylet's children, which Ray does not tie to us: its agents
+    outlive us by a minute, its workers go on simulating and writing for seconds.
+    """
+    import psutil  # from Ray, which ships it (thirdparty_files) and is imported by now
+
+    me = psutil.Process()
+    found: dict[int, psutil.Process] = {}
+    # stopped first, all of them: a stopped process starts no others, and the children of one
+    # killed early would pass to init, out of reach of children()
+    while new := [p for p in me.children(recursive=True) if p.pid not in found]:
+        for proc in new:
+            found[proc.pid] = proc
+            with contextlib.suppress(psutil.Error):
+                proc.suspend()
+    for proc in found.values():
+        with contextlib.suppress(psutil.Error):
+            proc.kill()
+    psutil.wait_procs(list(found.values()), timeout=10.0)

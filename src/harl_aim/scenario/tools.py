@@ -1,4 +1,6 @@
-"""Where SUMO's programs are: the `eclipse-sumo` wheel ships them, so no SUMO_HOME is needed."""
+"""Where SUMO's programs are, and netconvert run on them: the `eclipse-sumo` wheel ships them, so
+no SUMO_HOME is needed. Here in `scenario` because building a scenario runs netconvert; `sim`
+finds `sumo` through it too. Nothing of SUMO is imported at module import time."""
 
 from __future__ import annotations
 
