@@ -87,3 +87,28 @@ def test_scenario_build_and_evaluate_on_a_users_net(tmp_path):
                     "60", "--warmup", "30", "--out", str(tmp_path / "ev"))
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "ev" / "metrics.json").read_text())["vehicles_measured"] > 0
+
+
+@pytest.mark.sumo
+def test_set_changes_the_controller_and_config_json_records_it(tmp_path):
+    base = ["evaluate", "--method", "reservation", "--flow", "700", "--hv-share", "0.5",
+            "--duration", "90", "--warmup", "30"]
+    runs = {}
+    for name, extra in (("default", []), ("margin", ["--set", "aim.margin=0.4"])):
+        proc = harl_aim(*base, "--out", str(tmp_path / name), *extra)
+        assert proc.returncode == 0, proc.stderr
+        runs[name] = ((tmp_path / name / "vehicles.csv").read_text(),
+                      json.loads((tmp_path / name / "config.json").read_text())["controller"])
+    assert runs["default"][1]["aim"]["margin"] == 0.5  # every setting, given or default
+    assert runs["margin"][1]["aim"]["margin"] == 0.4
+    assert runs["margin"][1]["aim"]["zone"] == runs["default"][1]["aim"]["zone"]
+    assert runs["margin"][0] != runs["default"][0], "a wider margin changed the run"
+    for bad, says in ((["--set", "aim.nope=1"], "--set aim.nope: unknown setting; known: aim."),
+                      (["--set", "aim.margin=-1"], "--set aim.margin must be >= 0 s (got -1)"),
+                      (["--set", "aim.margin=wide"], "--set aim.margin must be a number"),
+                      (["--set", "fixed_time.cycle=60"], "none of reservation has settings")):
+        proc = harl_aim(*base, "--out", str(tmp_path / "bad"), *bad)
+        assert proc.returncode == 2
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and says in lines[0], proc.stderr
+        assert not (tmp_path / "bad").exists()

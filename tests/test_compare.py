@@ -69,6 +69,12 @@ def test_grid_runs_tables_and_restart(tmp_path):
     third = compare(*args)
     assert "7 already complete, 1 to run" in third.stdout
     assert json.loads(metrics.read_text())["method"] == "lqf"
+    # other controller settings: the runs of that controller only are run again, and say so
+    fourth = compare(*args, "--set", "lqf.min_green=12")
+    assert fourth.returncode == 0, fourth.stderr
+    assert "8 runs: 4 already complete, 4 to run" in fourth.stdout
+    config = json.loads((metrics.parent / "config.json").read_text())
+    assert config["controller"]["lqf"]["min_green"] == 12.0
 
 
 def _as_from_a_terminal() -> None:
