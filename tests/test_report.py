@@ -12,14 +12,14 @@ from harl_aim.scenario import ScenarioConfig, build_scenario
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def _metrics(c, t):
+def _metrics(c, t, deadlocked=0):
     return {"collisions_per_hour": c, "t_cross_mean": t, "t_cross_std": 1.0,
             "fuel_ml_per_vehicle": 10.0, "throughput_veh_per_hour": 3000.0,
-            "time_loss_mean": 5.0, "backlog": 0}
+            "time_loss_mean": 5.0, "backlog": 0, "deadlocked": deadlocked}
 
 
 def test_paper_tables_put_the_papers_figures_beside_ours(tmp_path):
-    results = {1200.0: {"harl": [_metrics(0, 9.0), _metrics(6, 11.0)],
+    results = {1200.0: {"harl": [_metrics(0, 9.0), _metrics(6, 11.0, deadlocked=1)],
                         "reservation": [_metrics(0, 70.0)] * 2}}
     (md,) = paper.write_paper_tables(tmp_path, results, 2, 0.8)
     text = md.read_text()
@@ -31,6 +31,7 @@ def test_paper_tables_put_the_papers_figures_beside_ours(tmp_path):
     assert cells[3] == "8.69" and cells[4].startswith("10.00 ± ")
     reservation = next(line for line in text.splitlines() if line.startswith("| reservation"))
     assert reservation.split("|")[2].strip() == "-"  # not in the paper
+    assert cells[-1] == "1" and reservation.strip("|").split("|")[-1].strip() == "0"  # runs
     csv_text = (tmp_path / "paper_flow1200.csv").read_text().splitlines()
     assert csv_text[1].startswith("1200,0.8,harl,2,11,8.69,7.28,16.23,3,")
     assert r"\begin{tabular}" in (tmp_path / "paper_flow1200.tex").read_text()

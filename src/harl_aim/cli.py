@@ -16,11 +16,11 @@ from harl_aim.config import add_arguments, from_args, parse_settings
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
 from harl_aim.rl.config import SACConfig, TrainConfig
-from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.scenario import FLOW_LEVELS, ScenarioConfig, build_scenario
 
 SCENARIO_FLAGS = ["flow", "hv_share", "turn_share", "approach_length", "exit_length",
                   "lane_width", "speed_limit"]
-DEFAULT_FLOWS = "450,900,1200"
+DEFAULT_FLOWS = ",".join(f"{flow:g}" for flow in FLOW_LEVELS.values())
 """The paper's three demand levels [veh/lane/h]."""
 
 
@@ -59,7 +59,7 @@ def _add_grid_flags(parser: argparse.ArgumentParser, *, methods: str | None, flo
     parser.add_argument("--checkpoint", action="append", default=[], metavar="METHOD=PATH",
                         help="policy of a learned method instead of the shipped one "
                         "(repeatable)")
-    add_arguments(parser, RunConfig, ["duration", "warmup", "step_length"])
+    add_arguments(parser, RunConfig, ["duration", "warmup", "step_length", "deadlock_after"])
     _add_set(parser)
 
 
@@ -85,7 +85,7 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--checkpoint", help="policy of a learned method (harl, sac): a best.pt, "
                     "policy.pt or checkpoints/last.pt of `harl-aim train` (default: shipped)")
     add_arguments(ev, RunConfig, ["method", "duration", "warmup", "step_length", "seed",
-                                  "window_start"])
+                                  "window_start", "deadlock_after"])
     add_arguments(ev, ScenarioConfig, SCENARIO_FLAGS)
     _add_set(ev)
     ev.epilog = "methods: " + ", ".join(sorted(CONTROLLERS))

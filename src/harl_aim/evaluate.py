@@ -13,6 +13,7 @@ from harl_aim.control.learned import policy_identity
 from harl_aim.io import atomic_write_json, atomic_write_text
 from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
+from harl_aim.metrics.recorder import DEADLOCK_AFTER_S
 from harl_aim.metrics.trace import Trace
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
 from harl_aim.sim.simulation import Simulation
@@ -29,6 +30,9 @@ class RunConfig:
     warmup: float = param(300.0, "simulated time before measuring starts", "s", ge=0, le=86400)
     step_length: float = param(0.1, "SUMO step length", "s", gt=0, le=1)
     seed: int = param(1, "seed of the demand and of SUMO", "", ge=0, lt=2**31)
+    deadlock_after: float = param(DEADLOCK_AFTER_S, "a run is deadlocked after this long without "
+                                  "any vehicle leaving the junction while some wait in the "
+                                  "control zone", "s", gt=0, le=86400)
     window_start: float = param(WINDOW_START_M,
                                 "start of the t_cross window before the stop line", "m", gt=0)
 
@@ -47,7 +51,7 @@ def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
     """Simulate `scenario` to its end under `controller`; returns the per-vehicle records.
     A `trace` also keeps every vehicle's trajectory over its window."""
     rec = Recorder(len(scenario.demand), scenario.net.path_lengths, run.step_length,
-                   run.window_start)
+                   run.window_start, run.deadlock_after)
     sim = Simulation(scenario, signalized=controller.signalized, gui=gui, backend=backend,
                      fuel_from=None if read_fuel_everywhere else run.window_start,
                      extra_options=extra_options)

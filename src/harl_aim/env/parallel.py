@@ -24,10 +24,10 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from harl_aim.rl.hierarchy import CONTROL_ZONE_M
 from harl_aim.rl.process import SINGLE, DecisionConfig, Outcome, SingleLevelProcess
 from harl_aim.rl.rollout import Rollout
 from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.scenario.demand import vehicle_id, vehicle_index
 
 

@@ -21,7 +21,7 @@ from harl_aim.evaluate import RunConfig
 from harl_aim.experiments import runner
 from harl_aim.experiments.runner import RunSpec, run_folder
 from harl_aim.report.compare_tables import collect, write_tables
-from harl_aim.scenario import ScenarioConfig
+from harl_aim.scenario import FLOW_LEVELS, ScenarioConfig
 
 Log = Callable[..., None]
 """Where a protocol reports its progress, a line at a time: `log(text)`, and `log(text,
@@ -41,8 +41,8 @@ class GridConfig:
     """Every method x flow x seed (x HV share), each run with the same run settings."""
 
     methods: tuple[str, ...]
-    flows: tuple[float, ...] = (450.0, 900.0, 1200.0)
-    """[veh/lane/h]"""
+    flows: tuple[float, ...] = tuple(FLOW_LEVELS.values())
+    """[veh/lane/h]; by default the paper's three levels."""
     seeds: int = param(3, "seeds 1..N of every method and flow", "", ge=1, le=10_000)
     hv_shares: tuple[float, ...] | None = None
     """HV shares, each in its own folder hv<share>/; None: the scenario's own, in the output

@@ -39,6 +39,10 @@ class Summary:
     vehicles_measured: int
     """Vehicles in t_cross and F."""
     vehicles_arrived: int
+    deadlocked: int
+    """1 if the run deadlocked in the measured period (docs/metrics.md, "Deadlock"), else 0."""
+    deadlock_start_s: float
+    """When the first such deadlock began: the first step of its stall [s]; NaN if none."""
 
 
 def measured(rec: Recorder, warmup: float) -> np.ndarray:
@@ -54,6 +58,10 @@ def summarize(rec: Recorder, warmup: float, end_time: float) -> Summary:
     events = [c for c in rec.collisions if c.time >= warmup]
     left = (rec.t_exit >= warmup) & ~rec.collided
     arrived = rec.arrive >= warmup
+    # a deadlock counts once it is recognized within the measured period or lasts into it
+    deadlocks = [start for start, end in rec.stalls
+                 if start + rec.deadlock_after <= end_time + 1e-9
+                 and (np.isnan(end) or end >= warmup)]
 
     def mean(x: np.ndarray) -> float:
         return float(np.mean(x)) if len(x) else float("nan")
@@ -69,6 +77,8 @@ def summarize(rec: Recorder, warmup: float, end_time: float) -> Summary:
         collisions=len(events),
         vehicles_measured=int(ok.sum()),
         vehicles_arrived=int(arrived.sum()),
+        deadlocked=int(bool(deadlocks)),
+        deadlock_start_s=deadlocks[0] if deadlocks else float("nan"),
     )
 
 

@@ -10,15 +10,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from harl_aim.scenario.config import WINDOW_START_M
+from harl_aim.scenario.config import CONTROL_ZONE_M, WINDOW_START_M
 from harl_aim.sim.snapshot import Collision, Snapshot
+
+STOPPED_M_S = 0.1
+"""A vehicle slower than this [m/s] is waiting."""
+DEADLOCK_AFTER_S = 120.0
+"""Default stall that makes a deadlock [s]: a whole fixed-time cycle without any vehicle leaving
+the junction."""
 
 
 class Recorder:
     def __init__(self, n_vehicles: int, path_length: np.ndarray, step_length: float,
-                 window_start: float = WINDOW_START_M) -> None:
+                 window_start: float = WINDOW_START_M, deadlock_after: float = DEADLOCK_AFTER_S,
+                 waiting_zone: float = CONTROL_ZONE_M) -> None:
         self.step_length = step_length
         self.window_start = window_start
+        self.deadlock_after, self.waiting_zone = deadlock_after, waiting_zone
         self.path_length = path_length
         nan = np.full(n_vehicles, np.nan)
         self.depart = nan.copy()
@@ -40,6 +48,10 @@ class Recorder:
         self.collisions: list[Collision] = []
         self.pending = 0
         """Vehicles waiting for insertion after the last step (the insertion backlog)."""
+        self.stalls: list[list[float]] = []
+        """[start, end] of each deadlock: `deadlock_after` s or more in which no vehicle left
+        the junction while some waited in the control zone; end is NaN while it lasts [s]."""
+        self._stall_since: float | None = None
 
     def update(self, snap: Snapshot) -> None:
         t, dt = snap.time, self.step_length
@@ -55,6 +67,9 @@ class Recorder:
                 at = line if np.isscalar(line) else line[crossed]
                 frac = (prev[crossed] - at) / (prev[crossed] - d[crossed])
                 times[k[crossed]] = t - dt + frac * dt
+        # `crossed` is now of the last line, the junction's exit: who left it this step
+        waiting = bool(np.any((d > 0) & (d <= self.waiting_zone) & (snap.speed < STOPPED_M_S)))
+        self._watch_stall(t, moving=len(crossed) > 0 or not waiting)
         read = np.flatnonzero(~np.isnan(snap.fuel_rate))
         kr, fuel_step = k[read], snap.fuel_rate[read] * dt
         self.fuel_read_mg[kr] += fuel_step
@@ -68,6 +83,19 @@ class Recorder:
         for c in snap.collisions:
             self.collisions.append(c)
             self.collided[[c.collider, c.victim]] = True
+
+    def _watch_stall(self, t: float, moving: bool) -> None:
+        """A stall starts at the first step with vehicles waiting and none leaving, and ends
+        at the next step in which one leaves or none waits."""
+        if moving:
+            if self.stalls and np.isnan(self.stalls[-1][1]):
+                self.stalls[-1][1] = t
+            self._stall_since = None
+        elif self._stall_since is None:
+            self._stall_since = t
+        elif t - self._stall_since >= self.deadlock_after - 1e-9 and \
+                not (self.stalls and self.stalls[-1][0] == self._stall_since):
+            self.stalls.append([self._stall_since, float("nan")])
 
     def set_time_loss(self, time_loss: dict[int, float]) -> None:
         """Whole-trip time loss per vehicle index, as SUMO's tripinfo reports it [s]."""

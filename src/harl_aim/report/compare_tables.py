@@ -7,11 +7,12 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from pathlib import Path
 
 from harl_aim.io import atomic_write_text
 from harl_aim.report.stats import mean_ci
-from harl_aim.report.table import COLUMNS
+from harl_aim.report.table import COLUMNS, COUNTED
 
 
 def collect(runs: list[tuple[str, float, int, Path]]) -> dict[float, dict[str, list[dict]]]:
@@ -24,7 +25,9 @@ def collect(runs: list[tuple[str, float, int, Path]]) -> dict[float, dict[str, l
 
 
 def cells(rows: list[dict]) -> list[tuple[float, float]]:
-    return [mean_ci([r[attr] for r in rows]) for _, attr, _ in COLUMNS]
+    """(value, half-width of its 95 % CI) per column: a mean over seeds, or a count (no CI)."""
+    return [(float(sum(r[attr] for r in rows)), math.nan) if attr in COUNTED
+            else mean_ci([r[attr] for r in rows]) for _, attr, _ in COLUMNS]
 
 
 def fmt_cell(mean: float, half: float, fmt: str, pm: str) -> str:

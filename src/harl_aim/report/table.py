@@ -12,7 +12,10 @@ COLUMNS = (
     ("throughput [veh/h]", "throughput_veh_per_hour", "{:.0f}"),
     ("time loss [s]", "time_loss_mean", "{:.2f}"),
     ("backlog [veh]", "backlog", "{:d}"),
+    ("deadlocked [runs]", "deadlocked", "{:d}"),
 )
+COUNTED = frozenset({"deadlocked"})
+"""Columns summed over seeds (how many runs), not averaged."""
 
 
 def markdown_table(rows: list[tuple[str, Summary]]) -> str:

@@ -6,8 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from harl_aim.config import check_fields, param
-from harl_aim.rl.hierarchy import CONTROL_ZONE_M
 from harl_aim.rl.process import learned_method
+from harl_aim.scenario.config import CONTROL_ZONE_M
 
 
 @dataclass(frozen=True)

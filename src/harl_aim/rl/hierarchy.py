@@ -19,10 +19,6 @@ from harl_aim.scenario.config import VehicleSpec
 
 AREA, JUNCTION, OUTSIDE = 0, 1, 2
 
-CONTROL_ZONE_M = 150.0
-"""Default length of the optimization area before the stop line [m]: 10 s at the 15 m/s speed
-limit, and room on the 250 m approaches for queues behind it (docs/design.md, "Scenario")."""
-
 
 @dataclass(frozen=True)
 class AgentSpec:

@@ -30,7 +30,6 @@ from harl_aim.reservation import HOLD, UNASSIGNED, ReservationBuilder, Reservati
 from harl_aim.rl.hierarchy import (
     AGENTS,
     AREA,
-    CONTROL_ZONE_M,
     JUNCTION,
     LOWER_DT,
     N_RATIO,
@@ -41,6 +40,7 @@ from harl_aim.rl.hierarchy import (
 from harl_aim.rl.observations import ObservationBuilder, ObservationConfig, Observations
 from harl_aim.rl.rewards import lower_reward, upper_step_reward
 from harl_aim.scenario.build import Scenario
+from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.sim.snapshot import Snapshot
 
 TIME_EPS_S = 1e-9

@@ -13,6 +13,11 @@ WINDOW_START_M = 30.0
 """Distance before the stop line [m] where the measurement window of t_cross and F starts: the
 paper's 30 m "boundary of intersection area" (docs/design.md, "Crossing window")."""
 
+CONTROL_ZONE_M = 150.0
+"""Default length of the control zone before the stop line [m], where the learned methods drive
+the CAVs (their optimization area) and where waiting vehicles make a stall a deadlock: 10 s at
+the 15 m/s speed limit, with room on the 250 m approaches for queues behind it."""
+
 
 @dataclass(frozen=True)
 class ScenarioConfig:
