@@ -43,3 +43,45 @@ def test_every_vehicle_obeying_sumos_right_of_way_never_collides(tmp_path):
     rec = _run(tmp_path, "sumo-priority", hv_share=0.5)
     assert rec.collisions == []
     assert (rec.t_exit == rec.t_exit).sum() > 50  # traffic did flow through the junction
+
+
+def test_collisions_csv_lists_sumos_events_one_for_one(tmp_path):
+    """Every event of SUMO's own --collision-output is one row of collisions.csv, with the
+    pair's movements and, where their paths cross or merge, the conflict point they met at."""
+    import subprocess
+    import sys
+
+    from harl_aim.io import atomic_write_text
+    from harl_aim.metrics.collisions import collision_rows, collisions_csv
+
+    out = tmp_path / "sumo-collisions.xml"
+    sc = build_scenario(ScenarioConfig(flow=600.0, hv_share=0.2), tmp_path / "sc",
+                        end_time=RUN.end_time, seed=3)
+    rec = run_scenario(sc, make_controller("no-control"), RUN,
+                       extra_options={"collision-output": str(out)})
+    rows = collision_rows(rec, sc, "no-control")
+    theirs = [(f"{float(c.get('time')):.2f}", c.get("collider"), c.get("victim"), c.get("type"),
+               c.get("lane")) for c in ET.parse(out).getroot().iter("collision")]
+    assert len(theirs) >= 3
+    assert [(r["time_s"], r["collider_id"], r["victim_id"], r["kind"], r["lane"])
+            for r in rows] == theirs
+    for r in rows:
+        for side in ("collider", "victim"):
+            k = vehicle_index(r[f"{side}_id"])
+            assert int(r[f"{side}_movement"]) == sc.demand.movement[k]
+            assert r[f"{side}_type"] == ("hv" if sc.demand.is_hv[k] else "cav")
+            assert r[f"{side}_driven_by"] == ("sumo" if sc.demand.is_hv[k] else "no-control")
+            assert len(r[f"{side}_speed_last_3s_m_s"].split()) <= 30
+        if r["where"] == "junction" and r["conflict_point"]:
+            p = int(r["conflict_point"])
+            pair = {int(r["collider_movement"]), int(r["victim_movement"])}
+            assert set(sc.conflicts.movements[p].tolist()) == pair
+            assert float(r["point_distance_m"]) < 15.0
+    assert sum(r["where"] == "junction" and r["conflict_point"] != "" for r in rows) >= 2
+    run_dir = tmp_path / "run"
+    atomic_write_text(run_dir / "collisions.csv", collisions_csv(rows))
+    printed = subprocess.run([sys.executable, "-m", "harl_aim.cli", "collisions", str(run_dir)],
+                             capture_output=True, text=True, timeout=60)
+    assert printed.returncode == 0, printed.stderr
+    assert printed.stdout.startswith(f"{len(rows)} collision events in 1 run(s)")
+    assert "by pair type:" in printed.stdout and "by conflict point:" in printed.stdout

@@ -125,6 +125,11 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h] (default 900)")
     _add_grid_flags(sw, methods=",".join(REPRODUCED), flows=False, shares="0,0.2,0.5,0.8,1")
 
+    co = sub.add_parser("collisions", help="what collided in runs of evaluate or compare: "
+                        "counts by pair type, movement pair, conflict point, place")
+    co.add_argument("runs", type=Path, nargs="+",
+                    help="run folders (with collisions.csv), e.g. OUT/runs/METHOD/flowF/seedS")
+
     pt = sub.add_parser("plot-training", help="training curves of `harl-aim train` folders")
     pt.add_argument("runs", type=Path, nargs="+", help="folders written by `harl-aim train`")
     pt.add_argument("--out", type=Path, required=True, help="image file (.png, .pdf, .svg)")
@@ -200,7 +205,9 @@ def _cmd_evaluate(ns: argparse.Namespace) -> None:
           f"{run.duration:g} s measured after {run.warmup:g} s warm-up, seed {run.seed} "
           f"({time.perf_counter() - started:.1f} s wall)")
     print(markdown_table([(run.method, summary)]))
-    print(f"per-vehicle records: {ns.out / 'vehicles.csv'}\nmetrics: {ns.out / 'metrics.json'}")
+    print(f"per-vehicle records: {ns.out / 'vehicles.csv'}\ncollisions: "
+          f"{ns.out / 'collisions.csv'} (`harl-aim collisions {ns.out}`)\n"
+          f"metrics: {ns.out / 'metrics.json'}")
 
 
 def _cmd_compare(ns: argparse.Namespace) -> int:
@@ -296,6 +303,10 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_reproduce(ns)
         elif ns.command == "sweep":
             return _cmd_sweep(ns)
+        elif ns.command == "collisions":
+            from harl_aim.metrics.collisions import summary_text
+
+            print(summary_text(ns.runs))
         elif ns.command == "plot-training":
             from harl_aim.report.plots import plot_training
 

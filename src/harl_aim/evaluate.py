@@ -13,6 +13,7 @@ from harl_aim.control.learned import policy_identity
 from harl_aim.io import atomic_write_json, atomic_write_text
 from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
+from harl_aim.metrics.collisions import collision_rows, collisions_csv
 from harl_aim.metrics.recorder import DEADLOCK_AFTER_S
 from harl_aim.metrics.trace import Trace
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
@@ -84,7 +85,8 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
              net_file: Path | None = None, checkpoint: str | None = None,
              settings: dict[str, dict[str, str]] | None = None,
              trace: Trace | None = None) -> Summary:
-    """Evaluate one method once and write vehicles.csv, metrics.json and config.json to `out`;
+    """Evaluate one method once and write vehicles.csv, collisions.csv, metrics.json and
+    config.json to `out`;
     `checkpoint` is the policy of a learned method (default: the shipped one), `settings` the
     controller's `--set` values; with a `trace`, also trace.csv."""
     # an unknown name, a bad setting or an unreadable policy fails before anything is written
@@ -105,6 +107,8 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
     demand = scenario.demand
     atomic_write_text(out / "vehicles.csv", vehicles_csv(rec, demand.movement, demand.is_hv,
                                                          demand.depart, run.warmup))
+    atomic_write_text(out / "collisions.csv",
+                      collisions_csv(collision_rows(rec, scenario, run.method)))
     atomic_write_json(out / "config.json", {
         "run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
         "vehicles": dataclasses.asdict(scenario.vehicles),

@@ -65,7 +65,8 @@ def is_complete(spec: RunSpec) -> bool:
             and config.get("policy") == policy_identity(spec.method, spec.checkpoint)
             and config.get("controller") == controller_settings(
                 spec.method, spec.checkpoint, json.dumps(spec.settings, sort_keys=True))
-            and (spec.folder / "vehicles.csv").is_file())
+            and (spec.folder / "vehicles.csv").is_file()
+            and (spec.folder / "collisions.csv").is_file())
 
 
 @functools.cache

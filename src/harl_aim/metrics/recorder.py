@@ -8,10 +8,30 @@ Euler update moves a vehicle linearly in time within a step.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from harl_aim.scenario.config import CONTROL_ZONE_M, WINDOW_START_M
 from harl_aim.sim.snapshot import Collision, Snapshot
+
+HISTORY_S = 3.0
+"""Speed history kept of every vehicle, reported for the two vehicles of a collision [s]."""
+
+
+@dataclass(frozen=True)
+class Impact:
+    """The two vehicles of a collision (collider, victim) at the last step before it."""
+
+    xy: np.ndarray
+    """(2, 2) front positions [m]."""
+    speed: np.ndarray
+    """(2,) [m/s]."""
+    accel: np.ndarray
+    """(2,) over that last step [m/s^2]."""
+    speed_history: np.ndarray
+    """(2, steps) speeds over the last HISTORY_S, oldest first; NaN before insertion [m/s]."""
+
 
 STOPPED_M_S = 0.1
 """A vehicle slower than this [m/s] is waiting."""
@@ -52,6 +72,13 @@ class Recorder:
         """[start, end] of each deadlock: `deadlock_after` s or more in which no vehicle left
         the junction while some waited in the control zone; end is NaN while it lasts [s]."""
         self._stall_since: float | None = None
+        # each vehicle's last front position and its speeds over the last HISTORY_S, so that a
+        # collision (SUMO removes both vehicles in its step) can be told with their state
+        self._history = np.full((max(1, round(HISTORY_S / step_length)), n_vehicles), np.nan)
+        self._history_pos = 0
+        self._last_xy = np.full((n_vehicles, 2), np.nan)
+        self.impacts: list[Impact] = []
+        """Per collision event, in the order of `collisions`: both vehicles' last state."""
 
     def update(self, snap: Snapshot) -> None:
         t, dt = snap.time, self.step_length
@@ -80,9 +107,22 @@ class Recorder:
         self._prev_dist[k] = d
         self.arrive[snap.arrived] = t
         self.pending = snap.pending
-        for c in snap.collisions:
+        for c in snap.collisions:  # before the state below is overwritten with this step's
             self.collisions.append(c)
             self.collided[[c.collider, c.victim]] = True
+            self.impacts.append(self._impact(c))
+        self._history_pos = (self._history_pos + 1) % len(self._history)
+        self._history[self._history_pos, k] = snap.speed
+        self._last_xy[k] = snap.xy
+
+    def _impact(self, c: Collision) -> Impact:
+        """The state both vehicles had at the step before SUMO reported their collision."""
+        order = (np.arange(len(self._history)) + self._history_pos + 1) % len(self._history)
+        speeds = self._history[order][:, [c.collider, c.victim]].T  # oldest first
+        accel = (speeds[:, -1] - speeds[:, -2]) / self.step_length \
+            if len(self._history) > 1 else np.full(2, np.nan)
+        return Impact(self._last_xy[[c.collider, c.victim]].copy(), speeds[:, -1].copy(),
+                      accel, speeds)
 
     def _watch_stall(self, t: float, moving: bool) -> None:
         """A stall starts at the first step with vehicles waiting and none leaving, and ends
