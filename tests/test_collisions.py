@@ -71,6 +71,7 @@ def test_collisions_csv_lists_sumos_events_one_for_one(tmp_path):
             assert int(r[f"{side}_movement"]) == sc.demand.movement[k]
             assert r[f"{side}_type"] == ("hv" if sc.demand.is_hv[k] else "cav")
             assert r[f"{side}_driven_by"] == ("sumo" if sc.demand.is_hv[k] else "no-control")
+            assert r[f"{side}_controller_state"] == ""  # no-control decides nothing
             assert len(r[f"{side}_speed_last_3s_m_s"].split()) <= 30
         if r["where"] == "junction" and r["conflict_point"]:
             p = int(r["conflict_point"])

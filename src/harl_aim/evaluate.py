@@ -71,6 +71,9 @@ def control_step(sim: Simulation, controller: Controller, rec: Recorder) -> Snap
     """One step of a run: SUMO advances, the metrics record, the controller's command applies."""
     snap = sim.step()
     rec.update(snap)
+    if snap.collisions:  # the controller's view of both vehicles, before it sees this step
+        rec.describe_impacts([(controller.describe(c.collider, c.time),
+                               controller.describe(c.victim, c.time)) for c in snap.collisions])
     cmd = controller.act(snap)
     if len(cmd.release):
         sim.release(cmd.release)

@@ -179,6 +179,22 @@ class AIMController(Controller):
         self._done = np.zeros(n, dtype=bool)
         self._sent: str | None = None
 
+    def describe(self, vehicle: int, time: float) -> str:
+        if np.isnan(self.granted_at[vehicle]):
+            asked = self.first_asked[vehicle]
+            return "not asked yet" if np.isnan(asked) else f"waiting since {asked:.1f} s"
+        ends = [float(e[o == vehicle].max()) for e, o in zip(self.schedule.end,
+                                                             self.schedule.owner)
+                if (o == vehicle).any()]
+        state = f"granted at {self.granted_at[vehicle]:.1f} s in a group of " \
+            f"{self.group_size[vehicle]}"
+        if not ends or max(ends) < time:
+            return state + "; every slot over by then"
+        starts = [float(s[o == vehicle].min()) for s, o in zip(self.schedule.start,
+                                                               self.schedule.owner)
+                  if (o == vehicle).any()]
+        return state + f"; slots {min(starts):.1f}-{max(ends):.1f} s"
+
     # -- trajectories -------------------------------------------------------------------------
     def request(self, k: int, movement: int, dist: float, speed: float, now: float,
                 after: Request | None) -> Request:

@@ -69,6 +69,11 @@ class Controller(ABC):
     @abstractmethod
     def act(self, snap: Snapshot) -> Command: ...
 
+    def describe(self, vehicle: int, time: float) -> str:
+        """What this controller had decided for `vehicle` as of its last step, in a few words
+        (for collisions.csv; `time` is the collision's). Empty when it has nothing to say."""
+        return ""
+
 
 CONTROLLERS: dict[str, Callable[[], Controller]] = {}
 

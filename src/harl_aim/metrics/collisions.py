@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -19,10 +20,11 @@ from harl_aim.scenario.demand import vehicle_id
 
 COLUMNS = ("time_s", "kind", "where", "lane", "pos_m", "conflict_point", "point_distance_m",
            *(f"{side}_{name}" for side in ("collider", "victim")
-             for name in ("id", "type", "movement", "movement_name", "driven_by", "speed_m_s",
-                          "accel_m_s2", "speed_last_3s_m_s")))
+             for name in ("id", "type", "movement", "movement_name", "driven_by",
+                          "controller_state", "speed_m_s", "accel_m_s2", "speed_last_3s_m_s")))
 """`where` is junction (an internal lane of the intersection) or lane; `driven_by` is the
-method for a CAV and `sumo` for an HV (SUMO's driver model)."""
+method for a CAV and `sumo` for an HV (SUMO's driver model); `controller_state` what the
+controller had decided for the vehicle as of the step before (`Controller.describe`)."""
 
 
 def movement_name(scenario: Scenario, m: int) -> str:
@@ -52,6 +54,7 @@ def collision_rows(rec: Recorder, scenario: Scenario, method: str) -> list[dict[
                     f"{side}_movement": str(m[j]),
                     f"{side}_movement_name": movement_name(scenario, m[j]),
                     f"{side}_driven_by": "sumo" if hv else method,
+                    f"{side}_controller_state": impact.controller_state[j],
                     f"{side}_speed_m_s": f"{impact.speed[j]:.2f}",
                     f"{side}_accel_m_s2": f"{impact.accel[j]:.2f}",
                     f"{side}_speed_last_3s_m_s": " ".join(
@@ -92,7 +95,11 @@ def summary_text(runs: list[Path]) -> str:
         "conflict point": Counter(r["conflict_point"] or "none (no shared point)" for r in rows),
         "where (SUMO's kind)": Counter(f"{r['where']} ({r['kind']})" for r in rows),
         "driven by": Counter(" / ".join(sorted((r["collider_driven_by"], r["victim_driven_by"])))
-                             for r in rows)}
+                             for r in rows),
+        # the controllers' states with their times and counts blanked, so that alike ones group
+        "controller state (either vehicle)": Counter(
+            re.sub(r"\d+(\.\d+)?", "#", r[f"{side}_controller_state"]) or "(none)"
+            for r in rows for side in ("collider", "victim"))}
     for title, counter in counts.items():
         lines.append(f"\nby {title}:")
         lines += [f"  {n:5d}  {key}" for key, n in counter.most_common()]

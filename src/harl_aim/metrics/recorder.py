@@ -8,6 +8,7 @@ Euler update moves a vehicle linearly in time within a step.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,8 @@ class Impact:
     """(2,) over that last step [m/s^2]."""
     speed_history: np.ndarray
     """(2, steps) speeds over the last HISTORY_S, oldest first; NaN before insertion [m/s]."""
+    controller_state: tuple[str, str] = ("", "")
+    """What the controller had decided for each (`Controller.describe`)."""
 
 
 STOPPED_M_S = 0.1
@@ -114,6 +117,13 @@ class Recorder:
         self._history_pos = (self._history_pos + 1) % len(self._history)
         self._history[self._history_pos, k] = snap.speed
         self._last_xy[k] = snap.xy
+
+    def describe_impacts(self, states: list[tuple[str, str]]) -> None:
+        """The controller's view of both vehicles of each of the last `len(states)` impacts
+        (those of the step just recorded)."""
+        first = len(self.impacts) - len(states)
+        for i, state in enumerate(states, start=first):
+            self.impacts[i] = dataclasses.replace(self.impacts[i], controller_state=state)
 
     def _impact(self, c: Collision) -> Impact:
         """The state both vehicles had at the step before SUMO reported their collision."""
