@@ -46,6 +46,7 @@ def test_mean_ci_against_hand_computation():
 
 
 @pytest.mark.sumo
+@pytest.mark.slow
 def test_grid_runs_tables_and_restart(tmp_path):
     args = ["--methods", "fixed-time,lqf", "--flows", "300,600", "--seeds", "2",
             "--duration", "60", "--warmup", "30", "--out", str(tmp_path), "--workers", "2"]

@@ -124,6 +124,7 @@ def test_kill_9_then_resume_ends_with_all_epochs(tmp_path):
 
 
 @pytest.mark.sumo
+@pytest.mark.slow
 def test_bad_checkpoints_and_resumes_fail_in_one_line(tmp_path):
     out = tmp_path / "run"
     res = _train(out, "--epochs", "1", "--episode-length", "2", timeout=120)
