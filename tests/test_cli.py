@@ -58,6 +58,7 @@ def test_other_commands_bad_input_one_line_exit_2(tmp_path, args, says):
 
 
 @pytest.mark.sumo
+@pytest.mark.slow  # two evaluate runs in subprocesses: 13 s on an idle 2-core VM, longer under load
 def test_evaluate_prints_metrics_writes_files_and_repeats_exactly(tmp_path):
     runs = []
     for name in ("a", "b"):
