@@ -161,8 +161,6 @@ def _grid(ns: argparse.Namespace, methods: tuple[str, ...], flows: tuple[float, 
           hv_shares: tuple[float, ...] | None, scenario: ScenarioConfig | None = None):
     from harl_aim.experiments.grid import GridConfig
 
-    if ns.seeds < 1:  # before the policies are loaded: the cheap checks first
-        raise UsageError(f"--seeds must be >= 1 (got {ns.seeds})")
     return GridConfig(methods=methods, flows=flows, seeds=ns.seeds, hv_shares=hv_shares,
                       run=from_args(RunConfig, ns), scenario=scenario or ScenarioConfig(),
                       checkpoints=_checkpoints(ns.checkpoint), settings=parse_settings(ns.set),

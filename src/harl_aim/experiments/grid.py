@@ -43,7 +43,7 @@ class GridConfig:
     methods: tuple[str, ...]
     flows: tuple[float, ...] = tuple(FLOW_LEVELS.values())
     """[veh/lane/h]; by default the paper's three levels."""
-    seeds: int = param(3, "seeds 1..N of every method and flow", "", ge=1, le=10_000)
+    seeds: int = param(3, "seeds 1..N of every method and flow", "", ge=1)
     hv_shares: tuple[float, ...] | None = None
     """HV shares, each in its own folder hv<share>/; None: the scenario's own, in the output
     folder itself."""

@@ -9,6 +9,7 @@ Euler update moves a vehicle linearly in time within a step.
 from __future__ import annotations
 
 import dataclasses
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,11 +76,9 @@ class Recorder:
         """[start, end] of each deadlock: `deadlock_after` s or more in which no vehicle left
         the junction while some waited in the control zone; end is NaN while it lasts [s]."""
         self._stall_since: float | None = None
-        # each vehicle's last front position and its speeds over the last HISTORY_S, so that a
-        # collision (SUMO removes both vehicles in its step) can be told with their state
-        self._history = np.full((max(1, round(HISTORY_S / step_length)), n_vehicles), np.nan)
-        self._history_pos = 0
-        self._last_xy = np.full((n_vehicles, 2), np.nan)
+        # the snapshots of the last HISTORY_S (references, nothing copied on the per-step path),
+        # so that a collision, whose vehicles SUMO removes in its step, is told with their state
+        self._recent: deque[Snapshot] = deque(maxlen=max(2, round(HISTORY_S / step_length)))
         self.impacts: list[Impact] = []
         """Per collision event, in the order of `collisions`: both vehicles' last state."""
 
@@ -98,8 +97,8 @@ class Recorder:
                 frac = (prev[crossed] - at) / (prev[crossed] - d[crossed])
                 times[k[crossed]] = t - dt + frac * dt
         # `crossed` is now of the last line, the junction's exit: who left it this step
-        waiting = bool(np.any((d > 0) & (d <= self.waiting_zone) & (snap.speed < STOPPED_M_S)))
-        self._watch_stall(t, moving=len(crossed) > 0 or not waiting)
+        self._watch_stall(t, moving=len(crossed) > 0 or not bool(np.any(
+            (snap.speed < STOPPED_M_S) & (d > 0) & (d <= self.waiting_zone))))
         read = np.flatnonzero(~np.isnan(snap.fuel_rate))
         kr, fuel_step = k[read], snap.fuel_rate[read] * dt
         self.fuel_read_mg[kr] += fuel_step
@@ -114,9 +113,7 @@ class Recorder:
             self.collisions.append(c)
             self.collided[[c.collider, c.victim]] = True
             self.impacts.append(self._impact(c))
-        self._history_pos = (self._history_pos + 1) % len(self._history)
-        self._history[self._history_pos, k] = snap.speed
-        self._last_xy[k] = snap.xy
+        self._recent.append(snap)
 
     def describe_impacts(self, states: list[tuple[str, str]]) -> None:
         """The controller's view of both vehicles of each of the last `len(states)` impacts
@@ -127,12 +124,19 @@ class Recorder:
 
     def _impact(self, c: Collision) -> Impact:
         """The state both vehicles had at the step before SUMO reported their collision."""
-        order = (np.arange(len(self._history)) + self._history_pos + 1) % len(self._history)
-        speeds = self._history[order][:, [c.collider, c.victim]].T  # oldest first
-        accel = (speeds[:, -1] - speeds[:, -2]) / self.step_length \
-            if len(self._history) > 1 else np.full(2, np.nan)
-        return Impact(self._last_xy[[c.collider, c.victim]].copy(), speeds[:, -1].copy(),
-                      accel, speeds)
+        pair = [c.collider, c.victim]
+        speeds = np.full((2, len(self._recent)), np.nan)  # oldest first
+        xy = np.full((2, 2), np.nan)
+        for j, snap in enumerate(self._recent):
+            rows = [np.flatnonzero(snap.index == k) for k in pair]
+            for i, row in enumerate(rows):
+                if len(row):
+                    speeds[i, j] = snap.speed[row[0]]
+                    if j == len(self._recent) - 1:
+                        xy[i] = snap.xy[row[0]]
+        accel = (speeds[:, -1] - speeds[:, -2]) / self.step_length if speeds.shape[1] > 1 \
+            else np.full(2, np.nan)
+        return Impact(xy, speeds[:, -1].copy(), accel, speeds)
 
     def _watch_stall(self, t: float, moving: bool) -> None:
         """A stall starts at the first step with vehicles waiting and none leaving, and ends
