@@ -113,3 +113,24 @@ def test_set_changes_the_controller_and_config_json_records_it(tmp_path):
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and says in lines[0], proc.stderr
         assert not (tmp_path / "bad").exists()
+
+
+@pytest.mark.sumo
+def test_ctrl_c_during_evaluate_is_one_line_130_and_leaves_no_folder(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "harl_aim.cli", "evaluate", "--method",
+                             "reservation", "--duration", "3600", "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out / "scenario" / "scenario.sumocfg").is_file():
+        time.sleep(0.2)
+    time.sleep(2.0)  # simulating by now
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["harl-aim: interrupted"]
+    assert not out.exists()

@@ -312,6 +312,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"harl-aim: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # what was complete is kept (atomic writes), nothing half-written
+        print("harl-aim: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 
