@@ -66,17 +66,22 @@ def _snap(t, index, movement, dist, speed):
 def test_strict_fcfs_holds_a_later_conflicting_request(tmp_path, method, later_granted):
     """CAV 0 (south, straight) asked first but its conflict points are taken; CAV 1 (east,
     straight, crossing it) asks later and would fit. FCFS makes it wait; Dresner-Stone not."""
-    demand = Demand(depart=np.array([0.0, 0.0]), movement=np.array([1, 5]),
-                    is_hv=np.array([False, False]))
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
+    probe = make_controller(method)
+    probe.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
+    zones = [set(probe.zones.of_movement(m.index)[0].tolist()) for m in sc.net.movements]
+    # vehicle 2 stands just past the line on a movement that crosses 1 but not 5: it entered
+    # without a grant, so it is booked where it may still go, and cannot give that up
+    blocker = next(m for m in range(len(zones)) if zones[m] & zones[1] and not zones[m] & zones[5])
+    demand = Demand(depart=np.zeros(3), movement=np.array([1, 5, blocker]),
+                    is_hv=np.zeros(3, bool))
     sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)
     ctrl = make_controller(method)
     ctrl.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
-    # take the conflict points of movement 1 that movement 5 does not pass
-    points = np.setdiff1d(sc.conflicts.of_movement(1)[0], sc.conflicts.of_movement(5)[0])
-    ctrl.schedule.reserve(99, points, np.zeros(len(points)), np.full(len(points), 100.0))
-    ctrl.act(_snap(1.0, [0], [1], [50.0], [15.0]))  # vehicle 0 asks first, is refused
+    ctrl.act(_snap(1.0, [0, 2], [1, blocker], [50.0, -0.5], [15.0, 0.0]))  # 0 asks first
+    assert ctrl.unbooked_entries[2]
     assert np.isnan(ctrl.granted_at[0])
-    ctrl.act(_snap(1.1, [0, 1], [1, 5], [48.5, 50.0], [15.0, 15.0]))
+    ctrl.act(_snap(1.1, [0, 1, 2], [1, 5, blocker], [48.5, 50.0, -0.5], [15.0, 15.0, 0.0]))
     assert np.isnan(ctrl.granted_at[0])
     assert (not np.isnan(ctrl.granted_at[1])) == later_granted
 

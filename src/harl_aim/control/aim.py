@@ -22,6 +22,7 @@ import numpy as np
 from harl_aim.config import check_fields, param
 from harl_aim.control.base import Command, Controller
 from harl_aim.scenario.build import Scenario
+from harl_aim.scenario.conflicts import ConflictZones, compute_conflict_zones
 from harl_aim.sim.snapshot import Snapshot
 
 MAX_PLATOON = 8
@@ -52,6 +53,11 @@ SPEED_EPS_M_S = 1e-9
 """Speeds [m/s] closer than this are equal, and speeds are floored at it before dividing: a
 guard against rounding and division by zero, far below any speed SUMO resolves."""
 
+LINE_EPS_M = 1e-3
+"""A front within this distance past the stop line [m] is still on its approach lane: a driver
+stopping at a red light may stand with its front exactly on the line, where the light still
+applies to it."""
+
 TIME_EPS_S = 1e-9
 """Tolerance [s] of the retry-time check: a retry due now, whose time rounds a hair above the
 simulation clock, is not put off by a step."""
@@ -59,8 +65,10 @@ simulation clock, is not put off by a step."""
 
 @dataclass(frozen=True)
 class AIMConfig:
-    zone: float = param(2.5, "half-length of the stretch of path around a conflict point "
-                        "that a vehicle occupies while crossing it", "m", ge=0)
+    zone: float = param(1.0, "stretch of path added before and after every conflict zone",
+                        "m", ge=0)
+    lateral_gap: float = param(0.5, "two paths closer than a vehicle's width plus this form a "
+                               "conflict zone", "m", ge=0)
     margin: float = param(0.5, "time margin before and after every occupancy interval", "s",
                           ge=0)
     request_distance: float = param(120.0, "CAVs ask for a reservation from this distance to "
@@ -73,12 +81,12 @@ class AIMConfig:
                               "m/s^2", gt=0)
     hold_distance: float = param(1.0, "a waiting CAV stops this far before the stop line", "m",
                                  ge=0)
-    hv_fast_accel: float = param(2.5, "quickest acceleration assumed of a granted HV", "m/s^2",
-                                 gt=0)
     hv_slow_accel: float = param(1.0, "slowest acceleration assumed of a granted HV", "m/s^2",
                                  gt=0)
     hv_wait_distance: float = param(5.0, "an HV asks once its front is this close to the line "
                                     "and it is nearly stopped", "m", gt=0)
+    zone_speed_floor: float = param(0.1, "speeds below this count as this when the time to "
+                                    "leave or reach a zone is estimated", "m/s", gt=0)
     follower_headway: float = param(1.5, "a vehicle granted behind another of its group reaches "
                                     "each place at least this much later", "s", ge=0)
 
@@ -101,51 +109,112 @@ def travel_time(s: np.ndarray, v0: float, v_cruise: float, accel: float,
 
 
 class ConflictSchedule:
-    """Granted occupancy intervals [start, end) per conflict point."""
+    """Occupancy intervals [start, end) per conflict zone, with the vehicle holding each
+    (plain lists: a zone holds a handful of intervals, too few for arrays to pay)."""
 
-    def __init__(self, n_points: int) -> None:
-        self.start = [np.zeros(0) for _ in range(n_points)]
-        self.end = [np.zeros(0) for _ in range(n_points)]
-        self.owner = [np.zeros(0, dtype=np.int64) for _ in range(n_points)]
+    def __init__(self, n_zones: int) -> None:
+        self.intervals: list[list[tuple[float, float, int]]] = [[] for _ in range(n_zones)]
 
-    def is_free(self, points: np.ndarray, start: np.ndarray, end: np.ndarray) -> bool:
-        for p, a, b in zip(points.tolist(), start.tolist(), end.tolist()):
-            if np.any((self.start[p] < b) & (a < self.end[p])):
-                return False
+    @property
+    def start(self) -> list[np.ndarray]:
+        return [np.array([a for a, _, _ in iv], dtype=float) for iv in self.intervals]
+
+    @property
+    def end(self) -> list[np.ndarray]:
+        return [np.array([b for _, b, _ in iv], dtype=float) for iv in self.intervals]
+
+    @property
+    def owner(self) -> list[np.ndarray]:
+        return [np.array([o for _, _, o in iv], dtype=np.int64) for iv in self.intervals]
+
+    def is_free(self, zones: np.ndarray, start: np.ndarray, end: np.ndarray) -> bool:
+        for z, a, b in zip(zones.tolist(), start.tolist(), end.tolist()):
+            for s, e, _ in self.intervals[z]:
+                if s < b and a < e:
+                    return False
         return True
 
-    def reserve(self, vehicle: int, points: np.ndarray, start: np.ndarray,
+    def reserve(self, vehicle: int, zones: np.ndarray, start: np.ndarray,
                 end: np.ndarray) -> None:
-        for p, a, b in zip(points.tolist(), start.tolist(), end.tolist()):
-            self.start[p] = np.append(self.start[p], a)
-            self.end[p] = np.append(self.end[p], b)
-            self.owner[p] = np.append(self.owner[p], vehicle)
+        for z, a, b in zip(zones.tolist(), start.tolist(), end.tolist()):
+            self.intervals[z].append((a, b, vehicle))
 
     def prune(self, now: float) -> None:
         """Forget intervals that ended before `now`."""
-        for p in range(len(self.start)):
-            keep = self.end[p] >= now
-            if not keep.all():
-                self.start[p], self.end[p] = self.start[p][keep], self.end[p][keep]
-                self.owner[p] = self.owner[p][keep]
+        self.intervals = [[iv for iv in ivs if iv[1] >= now] for ivs in self.intervals]
 
 
 @dataclass(frozen=True)
 class Request:
-    """One vehicle's ask: its conflict points and the interval it would occupy at each."""
+    """One vehicle's ask: the zones on its path and the interval it would occupy in each."""
 
     vehicle: int
-    points: np.ndarray
+    zones: np.ndarray
     start: np.ndarray
     end: np.ndarray
     line_fast: float
     """Earliest time its front reaches the stop line [s]."""
     line_slow: float
     """Latest time its front reaches the stop line [s]."""
+    exact: bool
+    """One trajectory (a CAV leading its group) rather than bounds (an HV, a follower)."""
+
+
+@dataclass
+class Booking:
+    """A granted reservation, checked against what the vehicle really does at every step."""
+
+    order: int
+    """Grant order: a booking granted earlier keeps its zones against a later one."""
+    exact: bool
+    start: np.ndarray
+    """(zones of its movement,) start of the interval in each zone [s]."""
+    end: np.ndarray
+    granted_at: float
+    group: int
+    after: int = -1
+    """The vehicle it was granted behind in its group (its bounds follow that one's), or -1."""
+
+
+class _FlatZones:
+    """Every movement's zones in one flat array, for vectorized checks over all vehicles."""
+
+    def __init__(self, paths: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+                 zones: ConflictZones, zone: float) -> None:
+        self.count = np.array([len(z) for z, _, _ in paths])
+        self.first = np.concatenate([[0], np.cumsum(self.count)])[:-1]
+        self.zone = np.concatenate([z for z, _, _ in paths]).astype(np.int64)
+        self.enter = np.concatenate([near for _, near, _ in paths]) + zone
+        """Front's distance past the line at which its body enters the zone [m]."""
+        self.far = np.concatenate([far for _, _, far in paths])
+        """... at which its body has left it, `zone` included [m]."""
+        movement = np.repeat(np.arange(len(paths)), self.count)
+        self.side = (zones.movements[self.zone, 1] == movement).astype(np.int64)
+        """0 or 1: which of the zone's two movements this entry is."""
+        self.far_max = np.array([far.max() if len(far) else -np.inf for _, _, far in paths])
+
+
+KEEP_TOLERANCE_S = 0.1
+"""A granted CAV whose interval in every zone still lies within its booked interval widened by
+this much [s] keeps its booking as granted: one step of control lag, not a change of plan."""
+
+SHIELD_GAP_M = 0.5
+"""A CAV braking for a vehicle that stands in a zone ahead stops this far before the zone [m]."""
+
+STOP_REACTION_S = 0.1
+"""Reaction time [s] added to a CAV's stopping distance when it is asked whether it can still
+stop: one control step, since the command acts only at the next one."""
 
 
 class AIMController(Controller):
-    """Reservation over conflict points; subclasses choose the order and the grouping."""
+    """Reservation over conflict zones; subclasses choose the order and the grouping.
+
+    After every step the manager checks each booking against the vehicle's real state: a
+    vehicle that can no longer stop keeps its zones for as long as it really needs them (an HV
+    that stops inside the junction keeps them until it has cleared), and a later booking that
+    now overlaps one of them is cancelled while its CAV can still stop before the line; the
+    CAV stops and asks again. A vehicle that entered without a grant is booked as it goes.
+    Granted CAVs also brake for any vehicle that stands in a zone ahead of them."""
 
     signalized = True  # the signal is the HVs' virtual traffic light
     settings_key, settings_class = "aim", AIMConfig
@@ -158,9 +227,17 @@ class AIMController(Controller):
 
     def reset(self, scenario: Scenario, signal_links: np.ndarray | None) -> None:
         super().reset(scenario, signal_links)
-        net, cp = scenario.net_signalized, scenario.conflicts
-        self.schedule = ConflictSchedule(cp.count)
-        self.paths = [cp.of_movement(m.index) for m in net.movements]
+        cfg, net = self.config, scenario.net_signalized
+        zones = compute_conflict_zones(net, scenario.vehicles.width + cfg.lateral_gap)
+        self.zones = zones
+        length = scenario.vehicles.length
+        self.paths = []
+        """Per movement: its zones in path order, and the front's distances past the line at
+        which the vehicle's body begins and ends to occupy each, `zone` included [m]."""
+        for m in net.movements:
+            idx, enter, leave = zones.of_movement(m.index)
+            self.paths.append((idx, enter - cfg.zone, leave + cfg.zone + length))
+        self._flat = _FlatZones(self.paths, zones, cfg.zone)
         self.path_length = net.path_lengths
         # the slowest speed limit on the way through: the trajectory's cruising speed
         self.v_cruise = np.array([min([scenario.vehicles.max_speed, net.lanes[m.from_lane].speed,
@@ -168,53 +245,82 @@ class AIMController(Controller):
                                   for m in net.movements])
         lanes = sorted({m.from_lane for m in net.movements})
         self.lane_of_movement = np.array([lanes.index(m.from_lane) for m in net.movements])
-        self.conflicting = cp.conflicting_movements()
+        self.conflicting = zones.conflicting_movements()
         n = len(scenario.demand)
+        self.bookings: dict[int, Booking] = {}
         self.granted_at = np.full(n, np.nan)
-        """When each vehicle's reservation was granted [s] (NaN: never)."""
+        """When each vehicle's reservation was (last) granted [s] (NaN: never)."""
         self.group_size = np.zeros(n, dtype=np.int64)
-        """Size of the group each vehicle was granted with."""
+        """Size of the group each vehicle was (last) granted with."""
+        self.cancelled = np.zeros(n, dtype=np.int64)
+        """How often each vehicle's booking was cancelled because it could not keep it."""
+        self.unbooked_entries = np.zeros(n, dtype=bool)
+        """Vehicles found past the line without a booking."""
+        self.overlaps = 0
+        """Steps x pairs of bookings that overlapped while neither could give way."""
         self.first_asked = np.full(n, np.nan)
+        self._order = 0
         self._next_ask = np.zeros(n)
         self._done = np.zeros(n, dtype=bool)
         self._sent: str | None = None
+        self.schedule = ConflictSchedule(zones.count)
 
     def describe(self, vehicle: int, time: float) -> str:
-        if np.isnan(self.granted_at[vehicle]):
+        booking = self.bookings.get(vehicle)
+        cancelled = f"; cancelled {self.cancelled[vehicle]}x" if self.cancelled[vehicle] else ""
+        if booking is None:
+            if self.unbooked_entries[vehicle]:
+                return "entered without a grant" + cancelled
             asked = self.first_asked[vehicle]
-            return "not asked yet" if np.isnan(asked) else f"waiting since {asked:.1f} s"
-        ends = [float(e[o == vehicle].max()) for e, o in zip(self.schedule.end,
-                                                             self.schedule.owner)
-                if (o == vehicle).any()]
-        state = f"granted at {self.granted_at[vehicle]:.1f} s in a group of " \
-            f"{self.group_size[vehicle]}"
-        if not ends or max(ends) < time:
-            return state + "; every slot over by then"
-        starts = [float(s[o == vehicle].min()) for s, o in zip(self.schedule.start,
-                                                               self.schedule.owner)
-                  if (o == vehicle).any()]
-        return state + f"; slots {min(starts):.1f}-{max(ends):.1f} s"
+            state = "not asked yet" if np.isnan(asked) else f"waiting since {asked:.1f} s"
+            return state + cancelled
+        state = f"granted at {booking.granted_at:.1f} s in a group of {booking.group}"
+        live = booking.end > -np.inf
+        if not live.any() or booking.end[live].max() < time:
+            return state + "; every slot over by then" + cancelled
+        return state + f"; slots {booking.start[live].min():.1f}-{booking.end[live].max():.1f}" \
+            f" s" + cancelled
 
     # -- trajectories -------------------------------------------------------------------------
+    def _exact(self, movement: int, dist: float, speed: float, now: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Intervals of the trajectory a granted CAV is driven along, from its state now."""
+        cfg = self.config
+        _, near, far = self.paths[movement]
+        v_cruise = float(self.v_cruise[movement])
+        t_in = travel_time(dist + near, speed, v_cruise, cfg.accel, cfg.decel)
+        t_out = travel_time(dist + far, speed, v_cruise, cfg.accel, cfg.decel)
+        return now + t_in - cfg.margin, now + t_out + cfg.margin
+
+    def _bounds(self, movement: int, dist: float, speed: float, now: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Intervals that cover any driving from its state now between the vehicles' top
+        acceleration (no driver model exceeds it) and the slow one, never faster than the
+        cruising speed once over the line."""
+        cfg = self.config
+        _, near, far = self.paths[movement]
+        v_cruise = float(self.v_cruise[movement])
+        top = max(v_cruise, speed)
+        t_in = travel_time(dist + near, speed, top, self.scenario.vehicles.accel, cfg.decel)
+        t_out = travel_time(dist + far, speed, v_cruise, cfg.hv_slow_accel, cfg.decel)
+        return now + t_in - cfg.margin, now + t_out + cfg.margin
+
     def request(self, k: int, movement: int, dist: float, speed: float, now: float,
                 after: Request | None) -> Request:
         """The occupancy a vehicle asks for. A CAV leading its group gets one exact interval
-        per point (the controller drives that trajectory). An HV, or any follower in a group,
-        gets bounds: it starts no earlier than at its fastest (or just after its predecessor
-        at its fastest) and crosses the line at cruising speed; it ends no later than at its
-        slowest, having crossed the line from standstill."""
-        cfg, length = self.config, self.scenario.vehicles.length
-        points, at = self.paths[movement]
+        per zone (the controller drives that trajectory). An HV, or any follower in a group,
+        gets bounds: it starts no earlier than at the top acceleration (or just after its
+        predecessor at its fastest) and crosses the line at cruising speed; it ends no later
+        than at its slowest, having crossed the line from standstill."""
+        cfg, vehicles = self.config, self.scenario.vehicles
+        zones, near, far = self.paths[movement]
         v_cruise = float(self.v_cruise[movement])
-        near, far = at - cfg.zone, at + cfg.zone + length
         if after is None and not self.scenario.demand.is_hv[k]:
-            t_in = travel_time(dist + near, speed, v_cruise, cfg.accel, cfg.decel)
-            t_out = travel_time(dist + far, speed, v_cruise, cfg.accel, cfg.decel)
+            start, end = self._exact(movement, dist, speed, now)
             line = now + float(travel_time(dist, speed, v_cruise, cfg.accel, cfg.decel))
-            return Request(k, points, now + t_in - cfg.margin, now + t_out + cfg.margin,
-                           line, line)
-        fast = cfg.hv_fast_accel if self.scenario.demand.is_hv[k] else cfg.accel
-        line_fast = now + float(travel_time(dist, speed, v_cruise, fast, cfg.decel))
+            return Request(k, zones, start, end, line, line, True)
+        line_fast = now + float(travel_time(dist, speed, max(v_cruise, speed), vehicles.accel,
+                                            cfg.decel))
         line_slow = now + float(travel_time(dist, speed, v_cruise, cfg.hv_slow_accel, cfg.decel))
         if after is not None:
             line_fast = max(line_fast, after.line_fast + cfg.follower_headway)
@@ -223,16 +329,93 @@ class AIMController(Controller):
         start = line_fast + np.maximum(near, 0.0) / v_cruise - cfg.margin
         end = line_slow + travel_time(far, 0.0, v_cruise, cfg.hv_slow_accel, cfg.decel) \
             + cfg.margin
-        return Request(k, points, start, end, line_fast, line_slow)
+        return Request(k, zones, start, end, line_fast, line_slow, False)
+
+    def _can_stop(self, dist: float, speed: float) -> bool:
+        """Whether a CAV can still stop before the line at its top braking."""
+        room = dist - speed * STOP_REACTION_S
+        return room >= speed ** 2 / (2 * self.scenario.vehicles.decel)
+
+    # -- keeping bookings to what vehicles really do ------------------------------------------
+    def _revalidate(self, snap: Snapshot) -> None:
+        """Rebuild the schedule from every booking's interval as of now; cancel the bookings
+        that no longer fit while their CAV can still stop; book vehicles that entered without
+        a grant."""
+        now, demand = snap.time, self.scenario.demand
+        rows = {int(k): r for r, k in enumerate(snap.index.tolist())}
+        for vid in [v for v in self.bookings if v not in rows]:
+            del self.bookings[vid]  # left the network
+        firm: list[tuple[int, int, np.ndarray, np.ndarray]] = []
+        soft: list[tuple[int, int, np.ndarray, np.ndarray]] = []
+        d_all = snap.dist_to_stop
+        inside = (d_all <= 0) & (d_all + self._flat.far_max[snap.movement] > 0)
+        candidates = set(self.bookings) | set(snap.index[inside].tolist())
+        for vid in sorted(candidates):
+            row = rows[vid]
+            m, d, v = int(snap.movement[row]), float(snap.dist_to_stop[row]), \
+                float(snap.speed[row])
+            _, _, far = self.paths[m]
+            live = d + far > 0  # zones its body has not yet left
+            booking = self.bookings.get(vid)
+            if not live.any():
+                self.bookings.pop(vid, None)
+                continue
+            if booking is None:
+                if d > -LINE_EPS_M:
+                    continue  # not granted and before the line: nothing to book
+                # entered without a grant: book whatever it may still need
+                self.unbooked_entries[vid] = True
+                start, end = self._bounds(m, d, v, now)
+                booking = self.bookings[vid] = Booking(self._order, False, start, end, now, 1)
+                self._order += 1
+            if booking.exact:
+                start, end = self._exact(m, d, v, now)
+                kept = np.all((start >= booking.start - KEEP_TOLERANCE_S)[live]) and \
+                    np.all((end <= booking.end + KEEP_TOLERANCE_S)[live])
+                if not kept:
+                    booking.start, booking.end = start, end
+            else:
+                start, end = self._bounds(m, d, v, now)
+                booking.start = np.maximum(booking.start, start)
+                booking.end = np.maximum(booking.end, end)
+            booking.start = np.where(live, booking.start, -np.inf)
+            booking.end = np.where(live, booking.end, -np.inf)
+            if demand.is_hv[vid]:
+                # a granted driver keeps its green: its light goes back to red only when it is
+                # stuck behind a predecessor that lost its booking (see below)
+                cancellable = d > -LINE_EPS_M and v < HV_WAITING_SPEED_M_S \
+                    and booking.after >= 0
+            else:
+                cancellable = d > -LINE_EPS_M and self._can_stop(d, v)
+            (soft if cancellable else firm).append((booking.order, vid, booking.start,
+                                                    booking.end))
+        schedule = ConflictSchedule(self.zones.count)
+        for group, check in ((firm, False), (soft, True)):
+            for _, vid, start, end in sorted(group):
+                zones, _, _ = self.paths[int(snap.movement[rows[vid]])]
+                live = end > -np.inf
+                after = self.bookings[vid].after
+                # a follower's bounds hold only behind its predecessor's booking
+                lost = after >= 0 and after not in self.bookings and after in rows \
+                    and snap.dist_to_stop[rows[after]] > -LINE_EPS_M
+                if lost or not schedule.is_free(zones[live], start[live], end[live]):
+                    if check:
+                        del self.bookings[vid]
+                        self.granted_at[vid] = np.nan
+                        self.cancelled[vid] += 1
+                        continue
+                    self.overlaps += 1
+                schedule.reserve(vid, zones[live], start[live], end[live])
+        self.schedule = schedule
 
     # -- one step -----------------------------------------------------------------------------
     def act(self, snap: Snapshot) -> Command:
         cfg, now = self.config, snap.time
-        self.schedule.prune(now)
+        self._revalidate(snap)
         demand = self.scenario.demand
         k, m, d, v = snap.index, snap.movement, snap.dist_to_stop, snap.speed
-        granted = ~np.isnan(self.granted_at[k])
-        before_line = d > 0
+        granted = np.array([int(x) in self.bookings for x in k.tolist()], dtype=bool)
+        before_line = d > -LINE_EPS_M
         lane = self.lane_of_movement[m]
 
         # lane fronts: the first vehicle of each lane before the line that is not granted,
@@ -273,17 +456,24 @@ class AIMController(Controller):
             group = self._group(row, snap, lane, order, granted)
             requests: list[Request] = []
             for j, r in enumerate(group):
+                if not demand.is_hv[k[r]] and not self._can_stop(float(d[r]), float(v[r])):
+                    break  # a CAV that could not stop if its booking were cancelled
                 req = self.request(int(k[r]), int(m[r]), float(d[r]), float(v[r]), now,
                                    requests[-1] if j else None)
-                if not self.schedule.is_free(req.points, req.start, req.end):
+                if not self.schedule.is_free(req.zones, req.start, req.end):
                     break
                 requests.append(req)
             if requests:
+                after = -1
                 for req in requests:
-                    self.schedule.reserve(req.vehicle, req.points, req.start, req.end)
+                    self.schedule.reserve(req.vehicle, req.zones, req.start, req.end)
+                    self.bookings[req.vehicle] = Booking(self._order, req.exact, req.start,
+                                                         req.end, now, len(requests), after)
+                    after = req.vehicle
+                    self._order += 1
                     self.granted_at[req.vehicle] = now
                     self.group_size[req.vehicle] = len(requests)
-                granted = ~np.isnan(self.granted_at[k])
+                granted = np.array([int(x) in self.bookings for x in k.tolist()], dtype=bool)
             else:
                 self._next_ask[vid] = now + cfg.request_period
                 waiting_movements.append(int(m[row]))
@@ -294,7 +484,8 @@ class AIMController(Controller):
         if self.group == "single":
             return [row]
         demand = self.scenario.demand
-        same = [r for r in order.tolist() if lane[r] == lane[row] and snap.dist_to_stop[r] > 0
+        same = [r for r in order.tolist() if lane[r] == lane[row]
+                and snap.dist_to_stop[r] > -LINE_EPS_M
                 and not granted[r] and snap.dist_to_stop[r] >= snap.dist_to_stop[row]]
         group = [row]
         for r in same[1:]:
@@ -310,25 +501,68 @@ class AIMController(Controller):
             group.append(r)
         return group
 
+    def _shield(self, snap: Snapshot, rows: np.ndarray) -> np.ndarray:
+        """For the CAVs in `rows`: how far ahead [m] the first zone is that another movement's
+        vehicle is in now and, at the speeds both have now, will not have left when the CAV
+        arrives (inf where there is none)."""
+        cfg, flat = self.config, self._flat
+        past = -snap.dist_to_stop  # front's distance past the line
+        ahead = np.full(len(rows), np.inf)
+        inner = np.flatnonzero(past > 0)
+        if len(inner) == 0 or len(rows) == 0:
+            return ahead
+        row, j = self._expand(snap.movement[inner])
+        row = inner[row]
+        hit = (past[row] > flat.enter[j]) & (past[row] < flat.far[j])
+        row, j = row[hit], j[hit]
+        if len(row) == 0:
+            return ahead
+        speed = np.maximum(snap.speed[row], cfg.zone_speed_floor)
+        clear = (flat.far[j] - past[row]) / speed  # until the occupant's body has left [s]
+        n = self.zones.count
+        clear_at = np.full((n, 2), -np.inf)  # per zone and side (which of its two movements)
+        np.maximum.at(clear_at, (flat.zone[j], flat.side[j]), clear)
+        mine, i = self._expand(snap.movement[rows])
+        gap = flat.enter[i] - past[rows[mine]]
+        arrive = gap / np.maximum(snap.speed[rows[mine]], cfg.zone_speed_floor)
+        other = clear_at[flat.zone[i], 1 - flat.side[i]]
+        blocked = (gap > 0) & (other + cfg.margin > arrive)
+        np.minimum.at(ahead, mine[blocked], gap[blocked])
+        return ahead
+
+    def _expand(self, movements: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(position in `movements`, index into the flat zone arrays) for every zone on each
+        movement's path."""
+        flat = self._flat
+        counts = flat.count[movements]
+        pos = np.repeat(np.arange(len(movements)), counts)
+        within = np.arange(len(pos)) - np.repeat(np.cumsum(counts) - counts, counts)
+        return pos, flat.first[movements[pos]] + within
+
     def _commands(self, snap: Snapshot, granted: np.ndarray) -> Command:
         cfg, dt = self.config, self.scenario.step_length
-        demand = self.scenario.demand
+        demand, vehicles = self.scenario.demand, self.scenario.vehicles
         k, m, d, v = snap.index, snap.movement, snap.dist_to_stop, snap.speed
         cav = ~demand.is_hv[k]
         exited = d <= -self.path_length[m]
         v_cruise = self.v_cruise[m]
         go = np.where(v < v_cruise, np.minimum(v + cfg.accel * dt, v_cruise),
                       np.maximum(v - cfg.decel * dt, v_cruise))
-        hold = np.minimum(np.minimum(v + cfg.accel * dt, self.scenario.vehicles.max_speed),
+        hold = np.minimum(np.minimum(v + cfg.accel * dt, vehicles.max_speed),
                           np.sqrt(np.maximum(0.0, 2 * cfg.stop_decel * (d - cfg.hold_distance))))
         drive = cav & ~exited & ~self._done[k]
         speeds = np.where(granted, go, hold)[drive]
+        ahead = self._shield(snap, np.flatnonzero(drive))
+        brake = np.sqrt(np.maximum(0.0, 2 * vehicles.decel * (ahead - SHIELD_GAP_M)))
+        speeds = np.minimum(speeds, brake)
         release = k[cav & exited & ~self._done[k]]
         self._done[release] = True
-        # virtual traffic lights: green for a link while a granted HV on it is before the line
-        hv_go = demand.is_hv[k] & granted & (d > 0)
+        # virtual traffic lights: green for a link while the first HV before its line is granted
+        waiting = np.flatnonzero(demand.is_hv[k] & (d > -LINE_EPS_M))
+        first = waiting[np.lexsort((d[waiting], m[waiting]))]
+        first = first[np.concatenate([[True], np.diff(m[first]) != 0])] if len(first) else first
         green = np.zeros(len(self.path_length), dtype=bool)
-        green[m[hv_go]] = True
+        green[m[first]] = granted[first]
         state = "".join("G" if green[mv] else "r" for mv in self.signal_links)
         signal = None if state == self._sent else state
         self._sent = state

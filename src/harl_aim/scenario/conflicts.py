@@ -90,3 +90,94 @@ def compute_conflict_points(net: NetFile) -> ConflictPoints:
     return ConflictPoints(np.array(xy, dtype=float).reshape(-1, 2),
                           np.array(pairs, dtype=int).reshape(-1, 2), np.array(kinds, dtype=int),
                           distance)
+
+
+ZONE_SAMPLE_M = 0.25
+"""Spacing [m] at which paths are sampled to find where two vehicles' bodies could touch."""
+
+
+@dataclass(frozen=True)
+class ConflictZones:
+    """Where two movements' vehicles could touch: the stretches of both paths along which the
+    centre lines come closer than a clearance (a vehicle's width plus a lateral gap). A
+    crossing at a shallow angle and a merge give long zones, a right-angled crossing a short
+    one, and paths that pass each other close without crossing (opposite left turns) get a
+    zone too. Reservation-based control books these zones; HARL's table (`ConflictPoints`)
+    keeps the paper's points."""
+
+    movements: np.ndarray
+    """(Z, 2) the two movements of each zone."""
+    kind: np.ndarray
+    """(Z,) CROSSING or MERGE (both movements end on the same lane)."""
+    xy: np.ndarray
+    """(Z, 2) the middle of the closest approach of the two paths [m]."""
+    enter: np.ndarray
+    """(M, Z) distance from each movement's stop line at which its path enters the zone [m];
+    NaN where the movement is not one of the zone's two."""
+    leave: np.ndarray
+    """(M, Z) distance at which its path leaves the zone [m]."""
+
+    @property
+    def count(self) -> int:
+        return len(self.kind)
+
+    def of_movement(self, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Movement m's zones in the order it enters them, with their enter and leave
+        distances [m]."""
+        idx = np.flatnonzero(~np.isnan(self.enter[m]))
+        idx = idx[np.argsort(self.enter[m, idx], kind="stable")]
+        return idx, self.enter[m, idx], self.leave[m, idx]
+
+    def conflicting_movements(self) -> np.ndarray:
+        """(M, M) True where two movements share at least one zone."""
+        out = np.zeros((self.enter.shape[0],) * 2, dtype=bool)
+        out[self.movements[:, 0], self.movements[:, 1]] = True
+        return out | out.T
+
+
+def _resample(points: np.ndarray, dists: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A polyline sampled every ZONE_SAMPLE_M or closer, with the path distance of each sample."""
+    n = max(int(np.ceil((dists[-1] - dists[0]) / ZONE_SAMPLE_M)), 1)
+    s = np.linspace(dists[0], dists[-1], n + 1)
+    return np.column_stack([np.interp(s, dists, points[:, 0]),
+                            np.interp(s, dists, points[:, 1])]), s
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[first, last] index of each run of True in a 1-D mask."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), (np.flatnonzero(edges == -1) - 1).tolist()))
+
+
+def compute_conflict_zones(net: NetFile, clearance: float) -> ConflictZones:
+    """Every zone of every pair of movements from different entrance lanes, where their paths
+    come closer than `clearance` [m]."""
+    paths = [_resample(*net.movement_path(m)) for m in net.movements]
+    ms = net.movements
+    pairs, kinds, xys, spans = [], [], [], []
+    for i in range(len(ms)):
+        for j in range(i + 1, len(ms)):
+            if ms[i].from_lane == ms[j].from_lane:
+                continue
+            (pa, sa), (pb, sb) = paths[i], paths[j]
+            d = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)
+            close = d < clearance
+            if not close.any():
+                continue
+            # a zone is a run of close samples along path i with the run of path j they touch
+            for a0, a1 in _runs(close.any(axis=1)):
+                touched = close[a0:a1 + 1].any(axis=0)
+                b0, b1 = int(np.argmax(touched)), len(touched) - 1 - int(np.argmax(touched[::-1]))
+                sub = d[a0:a1 + 1, b0:b1 + 1]
+                ia, ib = np.unravel_index(np.argmin(sub), sub.shape)
+                pairs.append((i, j))
+                kinds.append(MERGE if ms[i].to_lane == ms[j].to_lane and a1 == len(sa) - 1
+                             and b1 == len(sb) - 1 else CROSSING)
+                xys.append((pa[a0 + ia] + pb[b0 + ib]) / 2)
+                spans.append((sa[a0], sa[a1], sb[b0], sb[b1]))
+    enter = np.full((len(ms), len(pairs)), np.nan)
+    leave = np.full_like(enter, np.nan)
+    for z, ((i, j), (ea, la, eb, lb)) in enumerate(zip(pairs, spans)):
+        enter[i, z], leave[i, z], enter[j, z], leave[j, z] = ea, la, eb, lb
+    return ConflictZones(np.array(pairs, dtype=int).reshape(-1, 2), np.array(kinds, dtype=int),
+                         np.array(xys, dtype=float).reshape(-1, 2), enter, leave)
