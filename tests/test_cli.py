@@ -47,6 +47,10 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, args, says):
     (["train", "--method", "ppo"], "--method must be one of harl, sac (got 'ppo')"),
     (["train", "--batch-size", "0"], "--batch-size must be >= 1 (got 0)"),
     (["plot-training", "nowhere"], "nowhere/train.csv does not exist"),
+    (["compare", "--methods", "reservation", "--net", "missing.net.xml"],
+     "net file not found: missing.net.xml"),
+    (["sweep", "--methods", "reservation", "--net", "missing.net.xml"],
+     "net file not found: missing.net.xml"),
 ])
 def test_other_commands_bad_input_one_line_exit_2(tmp_path, args, says):
     out = tmp_path / "out"

@@ -76,6 +76,18 @@ def test_grid_runs_tables_and_restart(tmp_path):
     assert "8 runs: 4 already complete, 4 to run" in fourth.stdout
     config = json.loads((metrics.parent / "config.json").read_text())
     assert config["controller"]["lqf"]["min_green"] == 12.0
+    # another net: every run is run again, on that net
+    from harl_aim.scenario.examples import t_junction
+
+    net = t_junction(tmp_path / "net")
+    fifth = compare(*args, "--set", "lqf.min_green=12", "--net", str(net))
+    assert fifth.returncode == 0, fifth.stderr
+    assert "8 runs: 0 already complete, 8 to run" in fifth.stdout
+    config = json.loads((metrics.parent / "config.json").read_text())
+    assert config["net"] == str(net)
+    from harl_aim.scenario.netfile import read_net
+
+    assert len(read_net(metrics.parent / "scenario" / "intersection.net.xml").movements) == 6
 
 
 def _as_from_a_terminal() -> None:

@@ -79,3 +79,46 @@ def test_matches_brute_force_from_sumolib_shapes(default_scenario):
     for i, j, xy in found:
         ours = cp.xy[(cp.movements[:, 0] == i) & (cp.movements[:, 1] == j)]
         assert np.linalg.norm(ours - xy, axis=1).min() == pytest.approx(0, abs=0.1)
+
+
+CLEARANCE_M = 2.3  # the reservation methods' default: width 1.8 m plus a lateral gap of 0.5 m
+
+
+def test_zones_cover_every_conflict_point_and_end_merges_at_the_exit(default_scenario):
+    from harl_aim.scenario.conflicts import compute_conflict_zones
+
+    net, cp = default_scenario.net, default_scenario.conflicts
+    zones = compute_conflict_zones(net, CLEARANCE_M)
+    assert np.all(zones.leave[~np.isnan(zones.enter)] > zones.enter[~np.isnan(zones.enter)])
+    for p in range(cp.count):
+        i, j = cp.movements[p]
+        mine = np.flatnonzero((zones.movements[:, 0] == i) & (zones.movements[:, 1] == j))
+        assert len(mine) > 0, f"point {p} has no zone"
+        # the point lies inside one zone of the pair, on both paths
+        inside = [(zones.enter[i, z] <= cp.distance[i, p] <= zones.leave[i, z])
+                  and (zones.enter[j, z] <= cp.distance[j, p] <= zones.leave[j, z]) for z in mine]
+        assert any(inside), f"point {p} lies in none of its pair's zones"
+    for z in np.flatnonzero(zones.kind == MERGE):
+        for m in zones.movements[z]:
+            assert zones.leave[m, z] == pytest.approx(net.movements[m].path_length, abs=0.3)
+
+
+def test_zones_are_exactly_where_paths_come_closer_than_the_clearance(default_scenario):
+    """Brute force on paths resampled every 2 cm: two movements from different lanes share a
+    zone exactly when their paths come closer than the clearance somewhere, passing paths that
+    never cross included."""
+    from harl_aim.scenario.conflicts import compute_conflict_zones
+
+    net = default_scenario.net
+    zones = compute_conflict_zones(net, CLEARANCE_M)
+    shares = zones.conflicting_movements()
+    ms = net.movements
+    paths = [_dense(net.movement_path(m)[0]) for m in ms]
+    for i, j in itertools.combinations(range(len(ms)), 2):
+        if ms[i].from_lane == ms[j].from_lane:
+            assert not shares[i, j]
+            continue
+        gap = np.linalg.norm(paths[i][:, None, :] - paths[j][None, :, :], axis=2).min()
+        # away from the clearance, where 25 cm sampling and 2 cm sampling could disagree
+        if abs(gap - CLEARANCE_M) > 0.05:
+            assert shares[i, j] == (gap < CLEARANCE_M), (i, j, gap)

@@ -1,14 +1,12 @@
 """Observations of the four agents: shapes, one ego equals its batch row, value ranges."""
 
-import xml.etree.ElementTree as ET
-
 import numpy as np
 import pytest
 
 from harl_aim.reservation import ReservationBuilder
 from harl_aim.rl.observations import ObservationBuilder
 from harl_aim.scenario import ScenarioConfig, build_scenario
-from harl_aim.scenario.tools import netconvert
+from harl_aim.scenario.examples import t_junction
 from harl_aim.sim.simulation import Simulation
 
 pytestmark = pytest.mark.sumo
@@ -28,28 +26,9 @@ def _observe(sc, snap):
     return ObservationBuilder(sc), table, egos
 
 
-def _t_junction(folder):
-    nodes = ET.Element("nodes")
-    for nid, x, y, kind in (("C", 0, 0, "priority"), ("W", -200, 0, None), ("E", 200, 0, None),
-                            ("S", 0, -200, None)):
-        ET.SubElement(nodes, "node", id=nid, x=str(x), y=str(y), **({"type": kind} if kind else {}))
-    edges = ET.Element("edges")
-    for a in ("W", "E", "S"):
-        ET.SubElement(edges, "edge", id=f"{a}2C", attrib={"from": a, "to": "C"}, numLanes="1",
-                      speed="15")
-        ET.SubElement(edges, "edge", id=f"C2{a}", attrib={"from": "C", "to": a}, numLanes="1",
-                      speed="15")
-    for name, elem in (("t.nod.xml", nodes), ("t.edg.xml", edges)):
-        ET.ElementTree(elem).write(folder / name)
-    net = folder / "t.net.xml"
-    netconvert([f"--node-files={folder / 't.nod.xml'}", f"--edge-files={folder / 't.edg.xml'}",
-                "--output-file", str(net), "--no-turnarounds", "true"])
-    return net
-
-
 @pytest.mark.parametrize("net", ["default", "t-junction"])
 def test_shapes_follow_the_net(tmp_path, net):
-    net_file = None if net == "default" else _t_junction(tmp_path)
+    net_file = None if net == "default" else t_junction(tmp_path / "net")
     sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.0), tmp_path / "sc",
                         end_time=60.0, seed=3, net_file=net_file)
     n_c = len(sc.net.movements)

@@ -38,8 +38,11 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_grid_flags(parser: argparse.ArgumentParser, *, methods: str | None, flows: bool,
-                    shares: str | None) -> None:
+                    shares: str | None, net: bool = True) -> None:
     """The flags of a grid of runs, shared by compare, reproduce and sweep."""
+    if net:
+        parser.add_argument("--net", type=Path, help="your own single-intersection SUMO net "
+                            "for every run (default: the generated junction)")
     if methods is not None:
         parser.add_argument("--methods", required=not methods, default=methods or None,
                             help="comma-separated method names"
@@ -113,7 +116,7 @@ def _parser() -> argparse.ArgumentParser:
                       help="evaluate the shipped harl and sac policies (the default)")
     mode.add_argument("--train", action="store_true", help="train harl and sac first "
                       "(OUT/train/METHOD, resumable), then evaluate those policies")
-    _add_grid_flags(rp, methods=None, flows=True, shares="0.8,0.2")
+    _add_grid_flags(rp, methods=None, flows=True, shares="0.8,0.2", net=False)
     rp.add_argument("--train-flow", type=float, default=900.0,
                     help="flow the policies are trained at with --train [veh/lane/h]")
     add_arguments(rp, TrainConfig, ["epochs", "episode_length"])
@@ -164,7 +167,8 @@ def _grid(ns: argparse.Namespace, methods: tuple[str, ...], flows: tuple[float, 
     return GridConfig(methods=methods, flows=flows, seeds=ns.seeds, hv_shares=hv_shares,
                       run=from_args(RunConfig, ns), scenario=scenario or ScenarioConfig(),
                       checkpoints=_checkpoints(ns.checkpoint), settings=parse_settings(ns.set),
-                      workers=ns.workers, address=ns.address, progress=not ns.no_progress)
+                      workers=ns.workers, address=ns.address, progress=not ns.no_progress,
+                      net=getattr(ns, "net", None))
 
 
 def _log(text: str, err: bool = False) -> None:

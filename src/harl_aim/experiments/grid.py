@@ -22,6 +22,7 @@ from harl_aim.experiments import runner
 from harl_aim.experiments.runner import RunSpec, run_folder
 from harl_aim.report.compare_tables import collect, write_tables
 from harl_aim.scenario import FLOW_LEVELS, ScenarioConfig
+from harl_aim.scenario.netfile import read_net
 
 Log = Callable[..., None]
 """Where a protocol reports its progress, a line at a time: `log(text)`, and `log(text,
@@ -59,9 +60,13 @@ class GridConfig:
     address: str | None = None
     """host:port of a Ray cluster to join instead of starting one."""
     progress: bool = True
+    net: Path | None = None
+    """A user's single-intersection net for every run (None: the generated junction)."""
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.net is not None:
+            read_net(self.net)  # a bad file fails in one line before any run starts
         if not self.methods or not self.flows:
             raise UsageError("a grid needs at least one method and one flow")
         for flow in self.flows:
@@ -99,7 +104,7 @@ class GridConfig:
                         specs.append(RunSpec(
                             method, flow, seed, override(self.run, method=method, seed=seed),
                             scenario, run_folder(folder, method, flow, seed),
-                            self.checkpoints.get(method), self.settings))
+                            self.checkpoints.get(method), self.settings, self.net))
         return specs
 
 

@@ -41,6 +41,8 @@ class RunSpec:
     """Policy of a learned method (None: the shipped one; baselines have none)."""
     settings: dict[str, dict[str, str]] = dataclasses.field(default_factory=dict)
     """The controllers' `--set` values ({prefix: {key: text}})."""
+    net: Path | None = None
+    """A user's net (None: the generated junction)."""
 
     @property
     def label(self) -> str:
@@ -63,6 +65,7 @@ def is_complete(spec: RunSpec) -> bool:
             and config.get("run") == dataclasses.asdict(spec.run)
             and config.get("scenario") == dataclasses.asdict(spec.scenario)
             and config.get("policy") == policy_identity(spec.method, spec.checkpoint)
+            and config.get("net") == (str(spec.net) if spec.net else "generated")
             and config.get("controller") == controller_settings(
                 spec.method, spec.checkpoint, json.dumps(spec.settings, sort_keys=True))
             and (spec.folder / "vehicles.csv").is_file()
@@ -83,7 +86,7 @@ def execute(spec: RunSpec) -> dict:
     started = time.perf_counter()
     try:
         summary = evaluate(spec.run, spec.scenario, scratch, checkpoint=spec.checkpoint,
-                           settings=spec.settings)
+                           settings=spec.settings, net_file=spec.net)
         wall = time.perf_counter() - started
         atomic_write_text(scratch / "run.log", f"{spec.label}\nfinished in {wall:.1f} s wall\n"
                           f"{json.dumps(dataclasses.asdict(summary), indent=2)}\n")

@@ -80,6 +80,37 @@ def read_collisions(run: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+STANDING_M_S = 0.5
+"""An HV slower than this [m/s] at impact stood where it was hit."""
+
+
+def cause(row: dict[str, str]) -> str:
+    """The cause class of one event, from the controllers' states and the speeds at impact,
+    where it can be told."""
+    sides = [{key[len(side) + 1:]: value for key, value in row.items()
+              if key.startswith(side + "_")} for side in ("collider", "victim")]
+    states = [s["controller_state"] for s in sides]
+    if not any(states):
+        return "no reservation involved (neither vehicle had a controller state)"
+    if any(st.startswith("entered without a grant") for st in states):
+        return "entered without a grant"
+    for s in sides:
+        if s["type"] == "cav" and "every slot over" in s["controller_state"]:
+            return "granted CAV still crossing after its slots (slowed, e.g. by its leader)"
+    for s in sides:
+        if s["type"] == "hv" and row["where"] == "junction" and \
+                float(s["speed_m_s"] or "nan") < STANDING_M_S:
+            return "HV standing in the junction (its driver yielded inside)"
+    for s in sides:
+        if s["type"] == "hv" and "every slot over" in s["controller_state"]:
+            return "HV later than its interval"
+    if all("; slots " in st for st in states):
+        return "both within their slots (zone or margin too small for this pair)"
+    if any(st.startswith(("waiting", "not asked")) for st in states):
+        return "a vehicle without a grant in the junction"
+    return "not told"
+
+
 def summary_text(runs: list[Path]) -> str:
     """Counts by pair type, movement pair, conflict point and place, over the runs' events."""
     rows = [r for run in runs for r in read_collisions(run)]
@@ -99,7 +130,8 @@ def summary_text(runs: list[Path]) -> str:
         # the controllers' states with their times and counts blanked, so that alike ones group
         "controller state (either vehicle)": Counter(
             re.sub(r"\d+(\.\d+)?", "#", r[f"{side}_controller_state"]) or "(none)"
-            for r in rows for side in ("collider", "victim"))}
+            for r in rows for side in ("collider", "victim")),
+        "cause (where it can be told)": Counter(cause(r) for r in rows)}
     for title, counter in counts.items():
         lines.append(f"\nby {title}:")
         lines += [f"  {n:5d}  {key}" for key, n in counter.most_common()]

@@ -1,0 +1,32 @@
+"""The reservation methods on nets other than the generated junction, built with netconvert
+as a user would: a T-junction and a 4-way junction with three incoming lanes per approach.
+Each runs with many HVs and without: no collision, no deadlock, traffic crosses."""
+
+import pytest
+
+from harl_aim.control import make_controller
+from harl_aim.evaluate import RunConfig, run_scenario
+from harl_aim.metrics import summarize
+from harl_aim.scenario import ScenarioConfig, build_scenario
+from harl_aim.scenario.examples import four_way_three_lanes, t_junction
+
+pytestmark = [pytest.mark.sumo, pytest.mark.slow]
+
+
+@pytest.fixture(scope="module", params=["t-junction", "four-way-3"])
+def net(request, tmp_path_factory):
+    folder = tmp_path_factory.mktemp(request.param)
+    return t_junction(folder) if request.param == "t-junction" else four_way_three_lanes(folder)
+
+
+@pytest.mark.parametrize("method", ["reservation", "fcfs-vtl", "fcfs-vtl-platoon"])
+@pytest.mark.parametrize("hv_share", [0.2, 0.8])
+def test_reservation_methods_cross_without_collisions(tmp_path, net, method, hv_share):
+    run = RunConfig(method=method, duration=420.0, warmup=60.0, seed=3)
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=hv_share), tmp_path,
+                        end_time=run.end_time, seed=run.seed, net_file=net)
+    summary = summarize(run_scenario(sc, make_controller(method), run), run.warmup,
+                        run.end_time)
+    assert summary.collisions == 0
+    assert summary.deadlocked == 0
+    assert summary.vehicles_measured > 50
