@@ -24,16 +24,13 @@ def test_travel_time_closed_forms():
     np.testing.assert_allclose(travel_time([24.0, 33.0], 15.0, 9.0, 2.5, 3.0), [2.0, 3.0])
 
 
-def test_schedule_conflict_check_and_pruning():
+def test_schedule_conflict_check():
     sched = ConflictSchedule(3)
     sched.reserve(7, np.array([0, 2]), np.array([10.0, 11.0]), np.array([12.0, 13.0]))
     assert not sched.is_free(np.array([0]), np.array([11.9]), np.array([14.0]))  # overlaps
     assert sched.is_free(np.array([0]), np.array([12.0]), np.array([14.0]))  # touches only
     assert sched.is_free(np.array([1]), np.array([10.0]), np.array([13.0]))  # other point
     assert not sched.is_free(np.array([1, 2]), np.array([0.0, 12.5]), np.array([1.0, 12.6]))
-    sched.prune(12.5)
-    assert sched.is_free(np.array([0]), np.array([0.0]), np.array([100.0]))
-    assert not sched.is_free(np.array([2]), np.array([0.0]), np.array([100.0]))
 
 
 def _run(tmp_path, method, demand=None, flow=600.0, hv_share=0.8, duration=240.0, seed=2):

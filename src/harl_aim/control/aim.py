@@ -123,10 +123,6 @@ class ConflictSchedule:
     def end(self) -> list[np.ndarray]:
         return [np.array([b for _, b, _ in iv], dtype=float) for iv in self.intervals]
 
-    @property
-    def owner(self) -> list[np.ndarray]:
-        return [np.array([o for _, _, o in iv], dtype=np.int64) for iv in self.intervals]
-
     def is_free(self, zones: np.ndarray, start: np.ndarray, end: np.ndarray) -> bool:
         for z, a, b in zip(zones.tolist(), start.tolist(), end.tolist()):
             for s, e, _ in self.intervals[z]:
@@ -138,10 +134,6 @@ class ConflictSchedule:
                 end: np.ndarray) -> None:
         for z, a, b in zip(zones.tolist(), start.tolist(), end.tolist()):
             self.intervals[z].append((a, b, vehicle))
-
-    def prune(self, now: float) -> None:
-        """Forget intervals that ended before `now`."""
-        self.intervals = [[iv for iv in ivs if iv[1] >= now] for ivs in self.intervals]
 
 
 @dataclass(frozen=True)
