@@ -137,3 +137,20 @@ def test_ctrl_c_leaves_no_half_written_results(tmp_path, when):
         for line in _still_running(proc.pid):  # what a failure left, so it does not run on
             with contextlib.suppress(ProcessLookupError):
                 os.kill(int(line.split()[1]), signal.SIGKILL)
+
+
+def test_deadlocked_runs_are_listed_with_their_start(tmp_path, monkeypatch):
+    from harl_aim.evaluate import RunConfig
+    from harl_aim.experiments import grid, runner
+    from harl_aim.scenario import ScenarioConfig
+
+    specs = []
+    for seed, locked in ((1, False), (2, True)):
+        folder = tmp_path / f"seed{seed}"
+        folder.mkdir()
+        (folder / "metrics.json").write_text(json.dumps(
+            {"deadlocked": int(locked), "deadlock_start_s": 1234.5 if locked else float("nan")}))
+        specs.append(runner.RunSpec("reservation", 900.0, seed, RunConfig(), ScenarioConfig(),
+                                    folder))
+    monkeypatch.setattr(runner, "is_complete", lambda spec: True)
+    assert grid.deadlocks(specs) == [("reservation flow=900 seed=2", 1234.5)]

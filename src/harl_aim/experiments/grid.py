@@ -8,6 +8,7 @@ address), so a bad grid fails in one line before any run starts.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import time
 from collections.abc import Callable
@@ -134,7 +135,20 @@ def run_grid(grid: GridConfig, specs: list[RunSpec], outs: list[Path], log: Log)
     for r in failed:
         log(f"failed: {r['label']} (see {r['log']})", err=True)
     log(f"{len(results)} runs in {time.perf_counter() - started:.0f} s wall")
+    for label, start in deadlocks(specs):
+        log(f"deadlocked: {label}, from {start:.1f} s")
     return 1 if failed else 0
+
+
+def deadlocks(specs: list[RunSpec]) -> list[tuple[str, float]]:
+    """(label, time the deadlock began [s]) of every complete run that deadlocked."""
+    out = []
+    for spec in specs:
+        if runner.is_complete(spec):
+            metrics = json.loads((spec.folder / "metrics.json").read_text())
+            if metrics["deadlocked"]:
+                out.append((spec.label, float(metrics["deadlock_start_s"])))
+    return out
 
 
 def compare(grid: GridConfig, out: Path, log: Log) -> tuple[int, list[Path]]:
