@@ -1,15 +1,53 @@
 """Summarize the AIM-safety grids (scripts/aim_safety_grid.sh, scripts/aim_other_nets.sh) as
-markdown: per flow and HV share the sweep's table, then one line over every run (how many, how
-many collided, how many deadlocked, the most collisions in one run).
+markdown: one table per folder of sweeps and HV share, a row per flow and method (mean ± 95 %
+CI over the seeds), then one line over every run below the folder (how many, how many
+collided, how many deadlocked, the most collisions in one run).
 
     python scripts/aim_safety_report.py results/aim-safety [results/aim-other-nets]
 """
 
 from __future__ import annotations
 
+import csv
 import json
+import math
 import sys
 from pathlib import Path
+
+COLUMNS = (("collisions_per_hour", "C [1/h]", 1), ("t_cross_mean", "t_cross [s]", 2),
+           ("t_cross_std", "std_t [s]", 2), ("fuel_ml_per_vehicle", "F [ml/veh]", 2),
+           ("throughput_veh_per_hour", "throughput [veh/h]", 0),
+           ("deadlocked", "deadlocked [runs]", 0))
+
+
+def _cell(row: dict[str, str], key: str, digits: int) -> str:
+    value, ci = float(row[key]), float(row[f"{key}_ci95"])
+    if key == "deadlocked":  # a count over the seeds, not a mean
+        return f"{value * int(row['seeds']):.0f}"
+    text = f"{value:.{digits}f}"
+    return text if math.isnan(ci) else f"{text} ± {ci:.{digits}f}"
+
+
+def tables(root: Path) -> str:
+    """Per sweep folder (a flow, maybe on a net) and HV share, its rows."""
+    groups: dict[tuple[str, float], list[dict[str, str]]] = {}
+    for path in sorted(root.glob("**/sweep/hv*/flow*.csv")):
+        where = str(path.parents[3].relative_to(root)) if path.parents[3] != root else "."
+        share = float(path.parent.name[2:])
+        with path.open() as f:
+            groups.setdefault((where, share), []).extend(csv.DictReader(f))
+    out = []
+    for (where, share), rows in sorted(groups.items()):
+        seeds = sorted({r["seeds"] for r in rows})
+        title = f"HV share {share:g}" + ("" if where == "." else f", `{where}`")
+        out += [f"**{title}** (mean ± 95 % CI over {', '.join(seeds)} seed(s))", "",
+                "| flow | method | " + " | ".join(c[1] for c in COLUMNS) + " |",
+                "|---|---|" + "---|" * len(COLUMNS)]
+        for r in sorted(rows, key=lambda r: float(r["flow_veh_per_lane_h"])):
+            out.append(f"| {float(r['flow_veh_per_lane_h']):g} | {r['method']} | "
+                       + " | ".join(_cell(r, k, d) for k, _, d in COLUMNS) + " |")
+        out.append("")
+    return "\n".join(out)
 
 
 def runs_summary(root: Path) -> str:
@@ -24,20 +62,9 @@ def runs_summary(root: Path) -> str:
     return "\n".join(lines)
 
 
-def tables(root: Path) -> str:
-    out = []
-    for md in sorted(root.glob("**/sweep/hv*/flow*.md"),
-                     key=lambda p: (str(p.parents[2]), float(p.parent.name[2:]))):
-        where = md.parents[2].relative_to(root)
-        out.append(f"**{where}, HV share {md.parent.name[2:]}**: "
-                   + md.read_text().strip().split("\n", 1)[0] + "\n")
-        out.append(md.read_text().strip().split("\n", 1)[1].strip() + "\n")
-    return "\n".join(out)
-
-
 def main(argv: list[str]) -> int:
     if not argv:
-        print(__doc__.strip().splitlines()[-1].strip(), file=sys.stderr)
+        print("usage: " + __doc__.strip().splitlines()[-1].strip(), file=sys.stderr)
         return 2
     for root in map(Path, argv):
         if not root.is_dir():

@@ -350,8 +350,9 @@ class AIMController(Controller):
             live = d + far > 0  # zones its body has not yet left
             booking = self.bookings.get(vid)
             if not live.any():
-                self.bookings.pop(vid, None)
-                continue
+                if d <= -LINE_EPS_M:  # past the line and out of every zone: done
+                    self.bookings.pop(vid, None)
+                continue  # (a movement with no zone keeps its grant up to the line)
             if booking is None:
                 if d > -LINE_EPS_M:
                     continue  # not granted and before the line: nothing to book
