@@ -31,8 +31,11 @@ from harl_aim.scenario import ScenarioConfig
 from harl_aim.scenario.conflicts import compute_conflict_points
 from harl_aim.scenario.netfile import read_net
 
-REPRODUCED = ("fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "sac", "harl", "reservation")
-"""The paper's six methods, in its tables' order, and our stronger reservation baseline."""
+REPRODUCED = ("fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "sac", "harl", "reservation",
+              "sumo-priority")
+"""The paper's six methods, in its tables' order, our stronger reservation baseline, and the
+do-nothing reference: SUMO's priority junction with nobody controlled, which a controller has
+to beat to earn its place."""
 TRACED = ("harl", "reservation")
 """Methods whose trajectories are drawn: HARL and the strongest classical baseline."""
 TRACE_WINDOW_S = 120.0
