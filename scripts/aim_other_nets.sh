@@ -2,6 +2,7 @@
 # The AIM-safety acceptance on two nets built with netconvert (harl_aim.scenario.examples):
 # a T-junction and a 4-way junction with 3 incoming lanes per approach. The three reservation
 # methods at 450 and 900 veh/lane/h, HV shares 0.2 and 0.8, SEEDS seeds (default 1) x 1 h.
+# Run it with the venv active (`. .venv/bin/activate`).
 set -e
 OUT=${1:-results/aim-other-nets}
 SEEDS=${2:-1}
