@@ -110,9 +110,10 @@ def _stream(default_scenario, seed: int) -> int:
     length = scenario.vehicles.length
     zones = ctrl.zones
     # where each movement's body is in each zone: front between enter and leave + length
-    spans = [(idx, zones.enter[m, idx], zones.leave[m, idx] + length)
-             for m, idx in enumerate(zones.of_movement(m)[0]
-                                     for m in range(len(scenario.net.movements)))]
+    spans = []
+    for m in range(len(scenario.net.movements)):
+        idx, enter, leave = zones.of_movement(m)
+        spans.append((idx, enter, leave + length))
     in_zone_since = {}  # (vehicle, zone) -> entry time
     occupancy = []  # (zone, vehicle, movement, t_in, t_out)
     entry_booking = {}

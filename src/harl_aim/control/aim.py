@@ -466,7 +466,7 @@ class AIMController(Controller):
                     self._order += 1
                     self.granted_at[req.vehicle] = now
                     self.group_size[req.vehicle] = len(requests)
-                granted = np.array([int(x) in self.bookings for x in k.tolist()], dtype=bool)
+                granted[group[:len(requests)]] = True
             else:
                 self._next_ask[vid] = now + cfg.request_period
                 waiting_movements.append(int(m[row]))

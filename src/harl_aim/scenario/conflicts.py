@@ -36,9 +36,7 @@ class ConflictPoints:
 
     def conflicting_movements(self) -> np.ndarray:
         """(M, M) True where two movements share at least one conflict point."""
-        out = np.zeros((self.distance.shape[0],) * 2, dtype=bool)
-        out[self.movements[:, 0], self.movements[:, 1]] = True
-        return out | out.T
+        return _pair_matrix(self.movements, self.distance.shape[0])
 
     def of_movement(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """Indices of movement m's conflict points in path order, and their distances [m]."""
@@ -46,6 +44,13 @@ class ConflictPoints:
         idx = np.flatnonzero(~np.isnan(row))
         order = np.argsort(row[idx], kind="stable")
         return idx[order], row[idx[order]]
+
+
+def _pair_matrix(pairs: np.ndarray, n_movements: int) -> np.ndarray:
+    """(M, M) True for every pair of movements listed in `pairs` (K, 2), both ways."""
+    out = np.zeros((n_movements, n_movements), dtype=bool)
+    out[pairs[:, 0], pairs[:, 1]] = True
+    return out | out.T
 
 
 def _segment_intersections(a: np.ndarray, b: np.ndarray) -> list[tuple[int, float, int, float]]:
@@ -130,9 +135,7 @@ class ConflictZones:
 
     def conflicting_movements(self) -> np.ndarray:
         """(M, M) True where two movements share at least one zone."""
-        out = np.zeros((self.enter.shape[0],) * 2, dtype=bool)
-        out[self.movements[:, 0], self.movements[:, 1]] = True
-        return out | out.T
+        return _pair_matrix(self.movements, self.enter.shape[0])
 
 
 def _resample(points: np.ndarray, dists: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from harl_aim.scenario.network import write_xml
 from harl_aim.scenario.tools import netconvert
 
 ARM_M = 200.0
@@ -27,8 +28,8 @@ def _build(folder: Path, name: str, arms: tuple[tuple[str, float, float], ...], 
             ET.SubElement(edges, "edge", id=f"{a}2{b}", attrib={"from": a, "to": b},
                           numLanes=str(lanes), speed=f"{speed:g}")
     nod, edg, net = folder / f"{name}.nod.xml", folder / f"{name}.edg.xml", folder / f"{name}.net.xml"
-    ET.ElementTree(nodes).write(nod)
-    ET.ElementTree(edges).write(edg)
+    write_xml(nodes, nod)
+    write_xml(edges, edg)
     netconvert([f"--node-files={nod}", f"--edge-files={edg}", "--output-file", str(net),
                 "--no-turnarounds", "true"])
     return net

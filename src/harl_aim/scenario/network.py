@@ -18,7 +18,8 @@ from harl_aim.scenario.tools import netconvert
 APPROACHES = (("S", (0, -1)), ("E", (1, 0)), ("N", (0, 1)), ("W", (-1, 0)))
 
 
-def _write(elem: ET.Element, path: Path) -> None:
+def write_xml(elem: ET.Element, path: Path) -> None:
+    """A plain-XML input of netconvert, indented, with its declaration."""
     ET.indent(elem)
     ET.ElementTree(elem).write(path, encoding="utf-8", xml_declaration=True)
 
@@ -52,7 +53,7 @@ def _plain_xml(cfg: ScenarioConfig, folder: Path, in_len: float, out_len: float)
     args = []
     for kind, suffix, elem in (("node", "nod", nodes), ("edge", "edg", edges),
                                ("connection", "con", conns)):
-        _write(elem, folder / f"intersection.{suffix}.xml")
+        write_xml(elem, folder / f"intersection.{suffix}.xml")
         args.append(f"--{kind}-files={folder / f'intersection.{suffix}.xml'}")
     return args
 
