@@ -1,10 +1,11 @@
 """The reservation core against random request streams, without SUMO's driver models: CAVs
 arrive on random movements at random speeds, follow their leaders, and some of them brake hard
 on the approach for no reason the manager knows (a pedestrian, a pothole). A small kinematic
-world moves them by the controller's commands. At every step no two bookings in the manager's
-schedule overlap in a zone, and over the whole run no two vehicles' bodies are in one zone at
-once and every CAV stays inside the intervals it held when it crossed the line: a CAV whose
-slot became unreachable gave it up and stopped instead of entering on it."""
+world moves them by the controller's commands. At every step no two bookings of different
+movements in the manager's schedule overlap in a zone, nor any two at an exit lane's headway
+point; over the whole run no two vehicles' bodies are in one zone at once and every CAV stays
+inside the intervals it held when it crossed the line: a CAV whose slot became unreachable gave
+it up and stopped instead of entering on it."""
 
 from __future__ import annotations
 
@@ -122,11 +123,17 @@ def _stream(default_scenario, seed: int) -> int:
         world.spawn(t)
         snap = world.snapshot(t)
         command = ctrl.act(snap)
-        # (1) the schedule the manager acts on is free of overlaps
+        # (1) the schedule the manager acts on is free of overlaps: in a zone between its two
+        # movements' slots, at a headway point between any two bookings
+        slots = ctrl.schedule.intervals
         for z in range(zones.count):
-            start, end = ctrl.schedule.start[z], ctrl.schedule.end[z]
-            order = np.argsort(start)
-            assert np.all(start[order][1:] >= end[order][:-1] - 1e-9), (seed, t, z)
+            for a0, a1, _ in slots[2 * z]:
+                for b0, b1, _ in slots[2 * z + 1]:
+                    assert a1 <= b0 + 1e-9 or b1 <= a0 + 1e-9, (seed, t, z)
+        for z, slot in enumerate(slots[2 * zones.count:]):
+            bounds = sorted((a, b) for a, b, _ in slot)
+            assert all(b0 >= a1 - 1e-9 for (_, a1), (b0, _) in zip(bounds, bounds[1:])), \
+                (seed, t, "headway point", z)
         # (2) a CAV crosses the line only on a booking it still keeps
         for row, k in enumerate(snap.index.tolist()):
             d = snap.dist_to_stop[row]

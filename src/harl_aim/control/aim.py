@@ -23,6 +23,7 @@ from harl_aim.config import check_fields, param
 from harl_aim.control.base import Command, Controller
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.conflicts import ConflictZones, compute_conflict_zones
+from harl_aim.scenario.files import CAV_TAU_S
 from harl_aim.sim.snapshot import Snapshot
 
 MAX_PLATOON = 8
@@ -69,7 +70,7 @@ class AIMConfig:
                         "m", ge=0)
     lateral_gap: float = param(0.5, "two paths closer than a vehicle's width plus this form a "
                                "conflict zone", "m", ge=0)
-    margin: float = param(0.5, "time margin before and after every occupancy interval", "s",
+    margin: float = param(0.1, "time margin before and after every occupancy interval", "s",
                           ge=0)
     request_distance: float = param(120.0, "CAVs ask for a reservation from this distance to "
                                     "the stop line", "m", gt=0)
@@ -94,6 +95,15 @@ class AIMConfig:
         check_fields(self)
 
 
+def speed_after(s: np.ndarray, v0: float, v_cruise: float, accel: float,
+                decel: float) -> np.ndarray:
+    """Speed [m/s] after distances `s` [m] of the same motion as `travel_time`."""
+    s = np.maximum(np.asarray(s, dtype=float), 0.0)
+    if v_cruise >= v0:
+        return np.minimum(np.sqrt(v0 ** 2 + 2 * accel * s), v_cruise)
+    return np.maximum(np.sqrt(np.maximum(v0 ** 2 - 2 * decel * s, 0.0)), v_cruise)
+
+
 def travel_time(s: np.ndarray, v0: float, v_cruise: float, accel: float,
                 decel: float) -> np.ndarray:
     """Time [s] to travel distances `s` [m] starting at v0, changing speed at `accel` (or
@@ -109,11 +119,13 @@ def travel_time(s: np.ndarray, v0: float, v_cruise: float, accel: float,
 
 
 class ConflictSchedule:
-    """Occupancy intervals [start, end) per conflict zone, with the vehicle holding each
-    (plain lists: a zone holds a handful of intervals, too few for arrays to pay)."""
+    """Occupancy intervals [start, end) per slot, with the vehicle holding each (plain lists: a
+    slot holds a handful of intervals, too few for arrays to pay). A conflict zone has one slot
+    per movement: vehicles of the same movement follow each other through it and may overlap
+    there, so a booking is checked against the other movement's slot and goes into its own."""
 
-    def __init__(self, n_zones: int) -> None:
-        self.intervals: list[list[tuple[float, float, int]]] = [[] for _ in range(n_zones)]
+    def __init__(self, n_slots: int) -> None:
+        self.intervals: list[list[tuple[float, float, int]]] = [[] for _ in range(n_slots)]
 
     @property
     def start(self) -> list[np.ndarray]:
@@ -123,17 +135,19 @@ class ConflictSchedule:
     def end(self) -> list[np.ndarray]:
         return [np.array([b for _, b, _ in iv], dtype=float) for iv in self.intervals]
 
-    def is_free(self, zones: np.ndarray, start: np.ndarray, end: np.ndarray) -> bool:
-        for z, a, b in zip(zones.tolist(), start.tolist(), end.tolist()):
+    def is_free(self, slots: np.ndarray, start: np.ndarray, end: np.ndarray) -> bool:
+        """No interval in `slots` overlaps the interval given for it."""
+        for z, a, b in zip(slots.tolist(), start.tolist(), end.tolist()):
             for s, e, _ in self.intervals[z]:
                 if s < b and a < e:
                     return False
         return True
 
-    def reserve(self, vehicle: int, zones: np.ndarray, start: np.ndarray,
+    def reserve(self, vehicle: int, slots: np.ndarray, start: np.ndarray,
                 end: np.ndarray) -> None:
-        for z, a, b in zip(zones.tolist(), start.tolist(), end.tolist()):
-            self.intervals[z].append((a, b, vehicle))
+        for z, a, b in zip(slots.tolist(), start.tolist(), end.tolist()):
+            if b > -np.inf:  # (-inf: nothing booked there)
+                self.intervals[z].append((a, b, vehicle))
 
 
 @dataclass(frozen=True)
@@ -141,7 +155,10 @@ class Request:
     """One vehicle's ask: the zones on its path and the interval it would occupy in each."""
 
     vehicle: int
-    zones: np.ndarray
+    own: np.ndarray
+    """The slots it books (`AIMController.own`)."""
+    foe: np.ndarray
+    """The slots its intervals must not overlap (`AIMController.foe`)."""
     start: np.ndarray
     end: np.ndarray
     line_fast: float
@@ -181,7 +198,9 @@ class _FlatZones:
         self.far = np.concatenate([far for _, _, far in paths])
         """... at which its body has left it, `zone` included [m]."""
         movement = np.repeat(np.arange(len(paths)), self.count)
-        self.side = (zones.movements[self.zone, 1] == movement).astype(np.int64)
+        real = self.zone < zones.count
+        self.side = np.zeros(len(self.zone), dtype=np.int64)
+        self.side[real] = zones.movements[self.zone[real], 1] == movement[real]
         """0 or 1: which of the zone's two movements this entry is."""
         self.far_max = np.array([far.max() if len(far) else -np.inf for _, _, far in paths])
 
@@ -223,12 +242,32 @@ class AIMController(Controller):
         zones = compute_conflict_zones(net, scenario.vehicles.width + cfg.lateral_gap)
         self.zones = zones
         length = scenario.vehicles.length
+        lanes_out = sorted({m.to_lane for m in net.movements})
+        self.n_zones = zones.count + len(lanes_out)
+        """Conflict zones, then one headway point per exit lane, where the junction ends."""
+        self.n_slots = 2 * zones.count + len(lanes_out)
         self.paths = []
-        """Per movement: its zones in path order, and the front's distances past the line at
-        which the vehicle's body begins and ends to occupy each, `zone` included [m]."""
+        """Per movement: its zones, then its exit lane's headway point, and the front's
+        distances past the line at which the vehicle's body begins and ends to occupy each,
+        `zone` included (the headway point: the path's length, twice) [m]."""
+        self.headway_point = []
+        """Per movement: True for the entry of its path that is its headway point."""
+        self.own, self.foe = [], []
+        """Per movement: for each entry of its path, the schedule slot its bookings go into
+        and the slot they are checked against: a zone's slot of this movement and of the
+        other one; a headway point's one slot, both."""
         for m in net.movements:
             idx, enter, leave = zones.of_movement(m.index)
-            self.paths.append((idx, enter - cfg.zone, leave + cfg.zone + length))
+            side = (zones.movements[idx, 1] == m.index).astype(np.int64)
+            point = 2 * zones.count + lanes_out.index(m.to_lane)
+            self.own.append(np.concatenate([2 * idx + side, [point]]).astype(np.int64))
+            self.foe.append(np.concatenate([2 * idx + 1 - side, [point]]).astype(np.int64))
+            points = [zones.count + lanes_out.index(m.to_lane)]
+            at = [float(net.path_lengths[m.index])]
+            self.paths.append((np.concatenate([idx, points]).astype(np.int64),
+                               np.concatenate([enter - cfg.zone, at]),
+                               np.concatenate([leave + cfg.zone + length, at])))
+            self.headway_point.append(np.arange(len(idx) + 1) >= len(idx))
         self._flat = _FlatZones(self.paths, zones, cfg.zone)
         self.path_length = net.path_lengths
         # the slowest speed limit on the way through: the trajectory's cruising speed
@@ -255,7 +294,7 @@ class AIMController(Controller):
         self._next_ask = np.zeros(n)
         self._done = np.zeros(n, dtype=bool)
         self._sent: str | None = None
-        self.schedule = ConflictSchedule(zones.count)
+        self.schedule = ConflictSchedule(self.n_slots)
 
     def describe(self, vehicle: int, time: float) -> str:
         booking = self.bookings.get(vehicle)
@@ -282,7 +321,20 @@ class AIMController(Controller):
         v_cruise = float(self.v_cruise[movement])
         t_in = travel_time(dist + near, speed, v_cruise, cfg.accel, cfg.decel)
         t_out = travel_time(dist + far, speed, v_cruise, cfg.accel, cfg.decel)
+        point = self.headway_point[movement]
+        t_out[point] += self._headway(speed_after(dist + near[point], speed, v_cruise, cfg.accel,
+                                                  cfg.decel))
         return now + t_in - cfg.margin, now + t_out + cfg.margin
+
+    def _headway(self, v: np.ndarray) -> np.ndarray:
+        """Time [s] a CAV passing a headway point at speed `v` keeps it from the next CAV: the
+        Krauss follower's headway at top speed, plus the lead such a follower gains while this
+        one accelerates from `v` to top speed at the vehicles' acceleration."""
+        vehicles = self.scenario.vehicles
+        top = vehicles.max_speed
+        v = np.minimum(v, top)
+        return CAV_TAU_S + (vehicles.length + vehicles.min_gap) / top \
+            + (top - v) ** 2 / (2 * vehicles.accel * top)
 
     def _bounds(self, movement: int, dist: float, speed: float, now: float
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -295,7 +347,13 @@ class AIMController(Controller):
         top = max(v_cruise, speed)
         t_in = travel_time(dist + near, speed, top, self.scenario.vehicles.accel, cfg.decel)
         t_out = travel_time(dist + far, speed, v_cruise, cfg.hv_slow_accel, cfg.decel)
-        return now + t_in - cfg.margin, now + t_out + cfg.margin
+        return self._no_headway(movement, now + t_in - cfg.margin, now + t_out + cfg.margin)
+
+    def _no_headway(self, movement: int, start: np.ndarray, end: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds book no headway point: drivers keep their own headways."""
+        point = self.headway_point[movement]
+        return np.where(point, -np.inf, start), np.where(point, -np.inf, end)
 
     def request(self, k: int, movement: int, dist: float, speed: float, now: float,
                 after: Request | None) -> Request:
@@ -305,12 +363,13 @@ class AIMController(Controller):
         predecessor at its fastest) and crosses the line at cruising speed; it ends no later
         than at its slowest, having crossed the line from standstill."""
         cfg, vehicles = self.config, self.scenario.vehicles
-        zones, near, far = self.paths[movement]
+        _, near, far = self.paths[movement]
         v_cruise = float(self.v_cruise[movement])
         if after is None and not self.scenario.demand.is_hv[k]:
             start, end = self._exact(movement, dist, speed, now)
             line = now + float(travel_time(dist, speed, v_cruise, cfg.accel, cfg.decel))
-            return Request(k, zones, start, end, line, line, True)
+            return Request(k, self.own[movement], self.foe[movement], start, end, line, line,
+                           True)
         line_fast = now + float(travel_time(dist, speed, max(v_cruise, speed), vehicles.accel,
                                             cfg.decel))
         line_slow = now + float(travel_time(dist, speed, v_cruise, cfg.hv_slow_accel, cfg.decel))
@@ -321,7 +380,9 @@ class AIMController(Controller):
         start = line_fast + np.maximum(near, 0.0) / v_cruise - cfg.margin
         end = line_slow + travel_time(far, 0.0, v_cruise, cfg.hv_slow_accel, cfg.decel) \
             + cfg.margin
-        return Request(k, zones, start, end, line_fast, line_slow, False)
+        start, end = self._no_headway(movement, start, end)
+        return Request(k, self.own[movement], self.foe[movement], start, end, line_fast,
+                       line_slow, False)
 
     def _can_stop(self, dist: float, speed: float) -> bool:
         """Whether a CAV can still stop before the line at its top braking."""
@@ -349,7 +410,10 @@ class AIMController(Controller):
             _, _, far = self.paths[m]
             live = d + far > 0  # zones its body has not yet left
             booking = self.bookings.get(vid)
-            if not live.any():
+            # a headway point behind the front keeps the end it was booked with until then
+            frozen = self.headway_point[m] & ~live & (booking.end > now) if booking is not None \
+                else np.zeros(len(far), dtype=bool)
+            if not (live | frozen).any():
                 if d <= -LINE_EPS_M:  # past the line and out of every zone: done
                     self.bookings.pop(vid, None)
                 continue  # (a movement with no zone keeps its grant up to the line)
@@ -366,13 +430,14 @@ class AIMController(Controller):
                 kept = np.all((start >= booking.start - KEEP_TOLERANCE_S)[live]) and \
                     np.all((end <= booking.end + KEEP_TOLERANCE_S)[live])
                 if not kept:
-                    booking.start, booking.end = start, end
+                    booking.start = np.where(frozen, booking.start, start)
+                    booking.end = np.where(frozen, booking.end, end)
             else:
                 start, end = self._bounds(m, d, v, now)
                 booking.start = np.maximum(booking.start, start)
                 booking.end = np.maximum(booking.end, end)
-            booking.start = np.where(live, booking.start, -np.inf)
-            booking.end = np.where(live, booking.end, -np.inf)
+            booking.start = np.where(live | frozen, booking.start, -np.inf)
+            booking.end = np.where(live | frozen, booking.end, -np.inf)
             if demand.is_hv[vid]:
                 # a granted driver keeps its green: its light goes back to red only when it is
                 # stuck behind a predecessor that lost its booking (see below)
@@ -382,23 +447,24 @@ class AIMController(Controller):
                 cancellable = d > -LINE_EPS_M and self._can_stop(d, v)
             (soft if cancellable else firm).append((booking.order, vid, booking.start,
                                                     booking.end))
-        schedule = ConflictSchedule(self.zones.count)
+        schedule = ConflictSchedule(self.n_slots)
         for group, check in ((firm, False), (soft, True)):
             for _, vid, start, end in sorted(group):
-                zones, _, _ = self.paths[int(snap.movement[rows[vid]])]
+                m = int(snap.movement[rows[vid]])
+                own, foe = self.own[m], self.foe[m]
                 live = end > -np.inf
                 after = self.bookings[vid].after
                 # a follower's bounds hold only behind its predecessor's booking
                 lost = after >= 0 and after not in self.bookings and after in rows \
                     and snap.dist_to_stop[rows[after]] > -LINE_EPS_M
-                if lost or not schedule.is_free(zones[live], start[live], end[live]):
+                if lost or not schedule.is_free(foe[live], start[live], end[live]):
                     if check:
                         del self.bookings[vid]
                         self.granted_at[vid] = np.nan
                         self.cancelled[vid] += 1
                         continue
                     self.overlaps += 1
-                schedule.reserve(vid, zones[live], start[live], end[live])
+                schedule.reserve(vid, own[live], start[live], end[live])
         self.schedule = schedule
 
     # -- one step -----------------------------------------------------------------------------
@@ -453,13 +519,13 @@ class AIMController(Controller):
                     break  # a CAV that could not stop if its booking were cancelled
                 req = self.request(int(k[r]), int(m[r]), float(d[r]), float(v[r]), now,
                                    requests[-1] if j else None)
-                if not self.schedule.is_free(req.zones, req.start, req.end):
+                if not self.schedule.is_free(req.foe, req.start, req.end):
                     break
                 requests.append(req)
             if requests:
                 after = -1
                 for req in requests:
-                    self.schedule.reserve(req.vehicle, req.zones, req.start, req.end)
+                    self.schedule.reserve(req.vehicle, req.own, req.start, req.end)
                     self.bookings[req.vehicle] = Booking(self._order, req.exact, req.start,
                                                          req.end, now, len(requests), after)
                     after = req.vehicle
@@ -510,16 +576,24 @@ class AIMController(Controller):
         row, j = row[hit], j[hit]
         if len(row) == 0:
             return ahead
+        # until the occupant's body has left [s]: its booked end there, which every step keeps
+        # to its real state; at its speed now where it holds no booking
         speed = np.maximum(snap.speed[row], cfg.zone_speed_floor)
-        clear = (flat.far[j] - past[row]) / speed  # until the occupant's body has left [s]
-        n = self.zones.count
+        clear = (flat.far[j] - past[row]) / speed
+        booked_end = np.full(len(row), np.nan)
+        for n_, (r, jj) in enumerate(zip(row.tolist(), j.tolist())):
+            booking = self.bookings.get(int(snap.index[r]))
+            if booking is not None:
+                booked_end[n_] = booking.end[jj - flat.first[snap.movement[r]]] - snap.time
+        clear = np.where(np.isnan(booked_end), clear + cfg.margin, booked_end)
+        n = self.n_zones
         clear_at = np.full((n, 2), -np.inf)  # per zone and side (which of its two movements)
         np.maximum.at(clear_at, (flat.zone[j], flat.side[j]), clear)
         mine, i = self._expand(snap.movement[rows])
         gap = flat.enter[i] - past[rows[mine]]
         arrive = gap / np.maximum(snap.speed[rows[mine]], cfg.zone_speed_floor)
         other = clear_at[flat.zone[i], 1 - flat.side[i]]
-        blocked = (gap > 0) & (other + cfg.margin > arrive)
+        blocked = (gap > 0) & (other > arrive)
         np.minimum.at(ahead, mine[blocked], gap[blocked])
         return ahead
 

@@ -14,6 +14,10 @@ HV_TYPE, CAV_TYPE = "hv", "cav"
 EMISSION_CLASS = "HBEFA4/PC_petrol_Euro-4"
 
 
+CAV_TAU_S = 1.0
+"""CAVs' desired time headway in SUMO's Krauss model [s] (docs/design.md, "Vehicles")."""
+
+
 def _vtypes(root: ET.Element, spec: VehicleSpec) -> None:
     common = {"length": f"{spec.length}", "width": f"{spec.width}", "accel": f"{spec.accel}",
               "maxSpeed": f"{spec.max_speed}", "minGap": f"{spec.min_gap}",
@@ -24,7 +28,7 @@ def _vtypes(root: ET.Element, spec: VehicleSpec) -> None:
     ET.SubElement(root, "vType", id=HV_TYPE, carFollowModel="IDM",
                   decel=f"{spec.hv_comfort_decel}", tau=f"{spec.hv_headway}", color="0.6,0.6,0.6",
                   **common)
-    ET.SubElement(root, "vType", id=CAV_TYPE, carFollowModel="Krauss", sigma="0", tau="1.0",
+    ET.SubElement(root, "vType", id=CAV_TYPE, carFollowModel="Krauss", sigma="0", tau=f"{CAV_TAU_S}",
                   decel=f"{spec.decel}", color="0.1,0.5,1.0", **common)
 
 
