@@ -10,6 +10,7 @@ it up and stopped instead of entering on it."""
 from __future__ import annotations
 
 import dataclasses
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -81,8 +82,9 @@ class World:
         # car following in each lane before the line and on each path after it
         for j in np.argsort(-self.pos[k]).tolist():
             i = k[j]
+            same_lane = self.lane[k] == self.lane[i]
             ahead = k[(self.pos[k] > self.pos[i]) & np.where(
-                self.pos[k] <= 0, self.lane[k] == self.lane[i], self.movement[k] == self.movement[i])]
+                self.pos[k] <= 0, same_lane, self.movement[k] == self.movement[i])]
             if len(ahead):
                 leader = ahead[np.argmin(self.pos[ahead])]
                 gap = self.pos[leader] + self.speed[leader] * DT - self.length - MIN_GAP_M \
@@ -132,7 +134,7 @@ def _stream(default_scenario, seed: int) -> int:
                     assert a1 <= b0 + 1e-9 or b1 <= a0 + 1e-9, (seed, t, z)
         for z, slot in enumerate(slots[2 * zones.count:]):
             bounds = sorted((a, b) for a, b, _ in slot)
-            assert all(b0 >= a1 - 1e-9 for (_, a1), (b0, _) in zip(bounds, bounds[1:])), \
+            assert all(b0 >= a1 - 1e-9 for (_, a1), (b0, _) in pairwise(bounds)), \
                 (seed, t, "headway point", z)
         # (2) a CAV crosses the line only on a booking it still keeps
         for row, k in enumerate(snap.index.tolist()):
@@ -157,7 +159,7 @@ def _stream(default_scenario, seed: int) -> int:
     for z in np.unique(occ[:, 0]).astype(int):
         rows = occ[occ[:, 0] == z]
         rows = rows[np.argsort(rows[:, 3])]
-        for a, b in zip(rows[:-1], rows[1:]):
+        for a, b in pairwise(rows):
             if a[2] != b[2]:  # same movement: car following keeps them apart
                 assert b[3] >= a[4] - 1e-9, f"seed {seed}: zone {z} shared by {a} and {b}"
     # each CAV's time in each zone lies within the interval it held when it crossed the line

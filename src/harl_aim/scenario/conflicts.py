@@ -149,7 +149,8 @@ def _resample(points: np.ndarray, dists: np.ndarray) -> tuple[np.ndarray, np.nda
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """[first, last] index of each run of True in a 1-D mask."""
     edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), (np.flatnonzero(edges == -1) - 1).tolist()))
+    first, last = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return list(zip(first.tolist(), last.tolist()))
 
 
 def compute_conflict_zones(net: NetFile, clearance: float) -> ConflictZones:

@@ -27,7 +27,7 @@ def _build(folder: Path, name: str, arms: tuple[tuple[str, float, float], ...], 
         for a, b in ((arm, "C"), ("C", arm)):
             ET.SubElement(edges, "edge", id=f"{a}2{b}", attrib={"from": a, "to": b},
                           numLanes=str(lanes), speed=f"{speed:g}")
-    nod, edg, net = folder / f"{name}.nod.xml", folder / f"{name}.edg.xml", folder / f"{name}.net.xml"
+    nod, edg, net = (folder / f"{name}.{kind}.xml" for kind in ("nod", "edg", "net"))
     write_xml(nodes, nod)
     write_xml(edges, edg)
     netconvert([f"--node-files={nod}", f"--edge-files={edg}", "--output-file", str(net),

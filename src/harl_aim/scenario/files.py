@@ -28,8 +28,8 @@ def _vtypes(root: ET.Element, spec: VehicleSpec) -> None:
     ET.SubElement(root, "vType", id=HV_TYPE, carFollowModel="IDM",
                   decel=f"{spec.hv_comfort_decel}", tau=f"{spec.hv_headway}", color="0.6,0.6,0.6",
                   **common)
-    ET.SubElement(root, "vType", id=CAV_TYPE, carFollowModel="Krauss", sigma="0", tau=f"{CAV_TAU_S}",
-                  decel=f"{spec.decel}", color="0.1,0.5,1.0", **common)
+    ET.SubElement(root, "vType", id=CAV_TYPE, carFollowModel="Krauss", sigma="0",
+                  tau=f"{CAV_TAU_S}", decel=f"{spec.decel}", color="0.1,0.5,1.0", **common)
 
 
 def write_routes(path: Path, net: NetFile, demand: Demand, spec: VehicleSpec) -> None:
