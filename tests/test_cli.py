@@ -104,7 +104,7 @@ def test_set_changes_the_controller_and_config_json_records_it(tmp_path):
         assert proc.returncode == 0, proc.stderr
         runs[name] = ((tmp_path / name / "vehicles.csv").read_text(),
                       json.loads((tmp_path / name / "config.json").read_text())["controller"])
-    assert runs["default"][1]["aim"]["margin"] == 0.5  # every setting, given or default
+    assert runs["default"][1]["aim"]["margin"] == 0.1  # every setting, given or default
     assert runs["margin"][1]["aim"]["margin"] == 0.4
     assert runs["margin"][1]["aim"]["zone"] == runs["default"][1]["aim"]["zone"]
     assert runs["margin"][0] != runs["default"][0], "a wider margin changed the run"

@@ -27,7 +27,7 @@ def test_reproduce_with_training_writes_every_table_and_figure(tmp_path):
     table = (out / "hv0.8" / "tables" / "paper_flow450.md").read_text()
     rows = [line.split("|")[1].strip() for line in table.splitlines() if line.startswith("| ")]
     assert rows[1:] == ["fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "sac", "harl",
-                        "reservation", "sumo-priority"]
+                        "harl-shield", "reservation", "sumo-priority"]
     assert "the paper's Table 4" in table and table in res.stdout
     plots = sorted(p.name for p in (out / "plots").glob("*.png"))
     assert plots == ["bars-hv0.8.png", "conflicts-harl-hv0.8-flow450.png",
@@ -43,7 +43,10 @@ def test_reproduce_with_training_writes_every_table_and_figure(tmp_path):
     again = harl_aim("reproduce", "--train", "--epochs", "1", "--episode-length", "5",
                      "--hv-shares", "0.8", "--out", str(out), *TINY)
     assert again.returncode == 0, again.stderr
-    assert "8 runs: 8 already complete, 0 to run" in again.stdout
+    assert "9 runs: 9 already complete, 0 to run" in again.stdout
+    # harl-shield drives with the harl policy trained here
+    shield = out / "hv0.8" / "runs" / "harl-shield" / "flow450" / "seed1" / "config.json"
+    assert "harl-hv0.8" in shield.read_text()
 
 
 def test_sweep_over_hv_shares(tmp_path):

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import sys
 import time
@@ -207,6 +208,10 @@ def _cmd_evaluate(ns: argparse.Namespace) -> None:
           f"{run.duration:g} s measured after {run.warmup:g} s warm-up, seed {run.seed} "
           f"({time.perf_counter() - started:.1f} s wall)")
     print(markdown_table([(run.method, summary)]))
+    own = {k: v for k, v in json.loads((ns.out / "metrics.json").read_text()).items()
+           if k not in {f.name for f in dataclasses.fields(summary)} and k != "method"}
+    if own:  # the controller's own figures (e.g. the shield's interventions)
+        print(", ".join(f"{k}={v:.3g}" for k, v in own.items()))
     print(f"per-vehicle records: {ns.out / 'vehicles.csv'}\ncollisions: "
           f"{ns.out / 'collisions.csv'} (`harl-aim collisions {ns.out}`)\n"
           f"metrics: {ns.out / 'metrics.json'}")

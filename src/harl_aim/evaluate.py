@@ -117,5 +117,6 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
         "vehicles": dataclasses.asdict(scenario.vehicles),
         "net": str(net_file) if net_file else "generated", "controller": controller.settings(),
         **({"policy": policy} if (policy := policy_identity(run.method, checkpoint)) else {})})
-    atomic_write_json(out / "metrics.json", {"method": run.method, **summary_dict(summary)})
+    atomic_write_json(out / "metrics.json", {"method": run.method, **summary_dict(summary),
+                                             **controller.report()})
     return summary

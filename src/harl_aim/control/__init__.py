@@ -8,6 +8,7 @@ from harl_aim.control import (  # noqa: F401  (each module registers its control
     lqf,
     no_control,
     reservation,
+    shield,
     sumo_priority,
 )
 from harl_aim.control.base import (
@@ -19,8 +20,9 @@ from harl_aim.control.base import (
     check_settings,
     learned_methods,
     make_controller,
+    policy_method,
     register_controller,
 )
 
 __all__ = ["CONTROLLERS", "NO_COMMAND", "Command", "Controller", "check_method", "check_settings",
-           "learned_methods", "make_controller", "register_controller"]
+           "learned_methods", "make_controller", "policy_method", "register_controller"]

@@ -135,11 +135,12 @@ class ConflictSchedule:
     def end(self) -> list[np.ndarray]:
         return [np.array([b for _, b, _ in iv], dtype=float) for iv in self.intervals]
 
-    def is_free(self, slots: np.ndarray, start: np.ndarray, end: np.ndarray) -> bool:
-        """No interval in `slots` overlaps the interval given for it."""
+    def is_free(self, slots: np.ndarray, start: np.ndarray, end: np.ndarray,
+                ignore: frozenset[int] = frozenset()) -> bool:
+        """No interval in `slots`, of a vehicle not in `ignore`, overlaps the one given."""
         for z, a, b in zip(slots.tolist(), start.tolist(), end.tolist()):
-            for s, e, _ in self.intervals[z]:
-                if s < b and a < e:
+            for s, e, owner in self.intervals[z]:
+                if s < b and a < e and owner not in ignore:
                     return False
         return True
 
@@ -212,6 +213,9 @@ this much [s] keeps its booking as granted: one step of control lag, not a chang
 SHIELD_GAP_M = 0.5
 """A CAV braking for a vehicle that stands in a zone ahead stops this far before the zone [m]."""
 
+HV_REACTION_S = 1.0
+"""Reaction time [s] allowed a human driver asked whether it can still stop before the line."""
+
 STOP_REACTION_S = 0.1
 """Reaction time [s] added to a CAV's stopping distance when it is asked whether it can still
 stop: one control step, since the command acts only at the next one."""
@@ -228,6 +232,10 @@ class AIMController(Controller):
     Granted CAVs also brake for any vehicle that stands in a zone ahead of them."""
 
     signalized = True  # the signal is the HVs' virtual traffic light
+    hv_light = True
+    """True: HVs wait at the line for a grant behind a virtual traffic light. False (on the
+    net without a signal): HVs drive by SUMO's right of way and are booked as they come, their
+    path occupied from their earliest arrival on for as long as they are before the line."""
     settings_key, settings_class = "aim", AIMConfig
     strict_fcfs = False
     """True: a request waits while an earlier, conflicting request waits."""
@@ -290,6 +298,9 @@ class AIMController(Controller):
         self.overlaps = 0
         """Steps x pairs of bookings that overlapped while neither could give way."""
         self.first_asked = np.full(n, np.nan)
+        self._yielding: dict[int, int] = {}
+        """Without lights: HVs before the line that can still stop there comfortably, by
+        movement; each yields to the CAVs whose movements have right of way over its own."""
         self._order = 0
         self._next_ask = np.zeros(n)
         self._done = np.zeros(n, dtype=bool)
@@ -398,6 +409,8 @@ class AIMController(Controller):
         rows = {int(k): r for r, k in enumerate(snap.index.tolist())}
         for vid in [v for v in self.bookings if v not in rows]:
             del self.bookings[vid]  # left the network
+        if not self.hv_light:
+            self._book_hvs(snap)
         firm: list[tuple[int, int, np.ndarray, np.ndarray]] = []
         soft: list[tuple[int, int, np.ndarray, np.ndarray]] = []
         d_all = snap.dist_to_stop
@@ -457,7 +470,8 @@ class AIMController(Controller):
                 # a follower's bounds hold only behind its predecessor's booking
                 lost = after >= 0 and after not in self.bookings and after in rows \
                     and snap.dist_to_stop[rows[after]] > -LINE_EPS_M
-                if lost or not schedule.is_free(foe[live], start[live], end[live]):
+                if lost or not schedule.is_free(foe[live], start[live], end[live],
+                                                self._yielding_to(m)):
                     if check:
                         del self.bookings[vid]
                         self.granted_at[vid] = np.nan
@@ -466,6 +480,62 @@ class AIMController(Controller):
                     self.overlaps += 1
                 schedule.reserve(vid, own[live], start[live], end[live])
         self.schedule = schedule
+
+    def _book_hvs(self, snap: Snapshot) -> None:
+        """Without lights: book every HV within the request distance afresh from its state, on
+        its bounds; an HV whose movement yields to another one, while before the line, from its
+        earliest arrival on with no end (it may wait there for as long as SUMO's right of way
+        has it wait). An HV behind a vehicle of its lane that holds no booking is not booked:
+        it cannot reach the line first."""
+        cfg, now = self.config, snap.time
+        d_all = snap.dist_to_stop
+        hv = snap.is_hv & (d_all <= cfg.request_distance) \
+            & (d_all + self._flat.far_max[snap.movement] > 0)
+        lane = self.lane_of_movement[snap.movement]
+        before = d_all > -LINE_EPS_M
+        self._yielding = {}
+        for row in np.flatnonzero(hv & before).tolist():
+            ahead = before & (lane == lane[row]) & (d_all < d_all[row])
+            if any(int(k) not in self.bookings for k in snap.index[ahead].tolist()):
+                self.bookings.pop(int(snap.index[row]), None)
+                hv[row] = False
+        for row in np.flatnonzero(hv).tolist():
+            m, d, v = int(snap.movement[row]), float(snap.dist_to_stop[row]), \
+                float(snap.speed[row])
+            start, end = self._bounds(m, d, v, now)
+            if d > -LINE_EPS_M and self.scenario.net.yields[m].any():
+                end = np.where(end > -np.inf, np.inf, end)  # it may wait at the line
+            vid = int(snap.index[row])
+            if d > -LINE_EPS_M and self._hv_can_yield(d, v) \
+                    and not self._let_go(row, snap, hv):
+                self._yielding[vid] = m
+            old = self.bookings.get(vid)
+            self.bookings[vid] = Booking(old.order if old else self._order, False, start, end,
+                                         old.granted_at if old else now, 1)
+            if old is None:
+                self._order += 1
+                self.granted_at[vid] = now
+
+    def _let_go(self, row: int, snap: Snapshot, booked_hvs: np.ndarray) -> bool:
+        """An HV waiting at the line that no booked HV with right of way over it holds back:
+        CAVs then give way to it, so that it finds the gap SUMO's right of way waits for."""
+        cfg, m = self.config, snap.movement
+        if snap.dist_to_stop[row] > cfg.hv_wait_distance or \
+                snap.speed[row] >= HV_WAITING_SPEED_M_S:
+            return False
+        return not (booked_hvs & self.scenario.net.yields[m[row], m]).any()
+
+    def _hv_can_yield(self, dist: float, speed: float) -> bool:
+        """Whether an HV can still stop before the line at its comfortable deceleration, one
+        second of reaction included (SUMO's right of way then has it wait for a CAV that has
+        priority)."""
+        room = dist - speed * HV_REACTION_S
+        return room >= speed ** 2 / (2 * self.scenario.vehicles.hv_comfort_decel)
+
+    def _yielding_to(self, movement: int) -> frozenset[int]:
+        """The booked HVs that will wait for a CAV of `movement` (none with lights)."""
+        yields = self.scenario.net.yields
+        return frozenset(v for v, m in self._yielding.items() if yields[m, movement])
 
     # -- one step -----------------------------------------------------------------------------
     def act(self, snap: Snapshot) -> Command:
@@ -494,6 +564,8 @@ class AIMController(Controller):
                 continue
             blocked = True
             is_hv = demand.is_hv[k[row]]
+            if is_hv and not self.hv_light:
+                continue  # booked as it comes (`_book_hvs`), never asks
             ready = (d[row] <= cfg.hv_wait_distance and v[row] < HV_WAITING_SPEED_M_S) if is_hv \
                 else d[row] <= cfg.request_distance
             if ready:
@@ -519,7 +591,8 @@ class AIMController(Controller):
                     break  # a CAV that could not stop if its booking were cancelled
                 req = self.request(int(k[r]), int(m[r]), float(d[r]), float(v[r]), now,
                                    requests[-1] if j else None)
-                if not self.schedule.is_free(req.foe, req.start, req.end):
+                if not self.schedule.is_free(req.foe, req.start, req.end,
+                                             self._yielding_to(int(m[r]))):
                     break
                 requests.append(req)
             if requests:
@@ -559,6 +632,13 @@ class AIMController(Controller):
                 break
             group.append(r)
         return group
+
+    def _cav_speeds(self, snap: Snapshot, rows: np.ndarray, granted: np.ndarray, go: np.ndarray,
+                    hold: np.ndarray) -> np.ndarray:
+        """Speeds [m/s] of the driven CAVs (snapshot `rows`) before the shield's braking: a
+        granted one drives its trajectory (`go`), any other one keeps able to stop before the
+        line (`hold`)."""
+        return np.where(granted, go, hold)
 
     def _shield(self, snap: Snapshot, rows: np.ndarray) -> np.ndarray:
         """For the CAVs in `rows`: how far ahead [m] the first zone is that another movement's
@@ -618,12 +698,15 @@ class AIMController(Controller):
         hold = np.minimum(np.minimum(v + cfg.accel * dt, vehicles.max_speed),
                           np.sqrt(np.maximum(0.0, 2 * cfg.stop_decel * (d - cfg.hold_distance))))
         drive = cav & ~exited & ~self._done[k]
-        speeds = np.where(granted, go, hold)[drive]
+        speeds = self._cav_speeds(snap, np.flatnonzero(drive), granted[drive], go[drive],
+                                  hold[drive])
         ahead = self._shield(snap, np.flatnonzero(drive))
         brake = np.sqrt(np.maximum(0.0, 2 * vehicles.decel * (ahead - SHIELD_GAP_M)))
         speeds = np.minimum(speeds, brake)
         release = k[cav & exited & ~self._done[k]]
         self._done[release] = True
+        if not self.hv_light:
+            return Command(vehicles=k[drive], speeds=speeds, release=release)
         # virtual traffic lights: green for a link while the first HV before its line is granted
         waiting = np.flatnonzero(demand.is_hv[k] & (d > -LINE_EPS_M))
         first = waiting[np.lexsort((d[waiting], m[waiting]))]

@@ -45,7 +45,7 @@ class Controller(ABC):
     `self.config`; `settings()` is what a run's config.json records."""
 
     name: ClassVar[str]
-    signalized: ClassVar[bool] = False
+    signalized: bool = False
     """True if the controller needs the net with a traffic light on the junction."""
     settings_key: ClassVar[str | None] = None
     """Prefix of this controller's settings in `--set` (e.g. "aim"), None if it has none."""
@@ -68,6 +68,11 @@ class Controller(ABC):
 
     @abstractmethod
     def act(self, snap: Snapshot) -> Command: ...
+
+    def report(self) -> dict[str, float]:
+        """Figures of the controller's own about the run just ended, for metrics.json (e.g. a
+        safety layer's interventions); empty when it has none."""
+        return {}
 
     def describe(self, vehicle: int, time: float) -> str:
         """What this controller had decided for `vehicle` as of its last step, in a few words
@@ -94,6 +99,12 @@ def learned_methods() -> list[str]:
     return sorted(n for n, cls in CONTROLLERS.items() if getattr(cls, "learned", False))
 
 
+def policy_method(name: str) -> str:
+    """The learned method whose trained policy the controller `name` drives with (its own
+    name, or e.g. `harl` for `harl-shield`)."""
+    return getattr(CONTROLLERS[name], "policy_method", None) or name
+
+
 def check_settings(settings: dict[str, dict[str, str]], methods: list[str]) -> None:
     """Fail in one line unless every `--set` prefix belongs to one of `methods` and every key
     and value fits its settings."""
@@ -118,12 +129,11 @@ def make_controller(name: str, checkpoint: str | None = None,
     the `--set` values ({prefix: {key: text}}; prefixes of other controllers are ignored)."""
     check_method(name)
     cls = CONTROLLERS[name]
-    if name in learned_methods():
-        return cls(checkpoint=checkpoint)
-    if checkpoint:
+    if checkpoint and name not in learned_methods():
         raise UsageError(f"a checkpoint applies to the learned methods only "
                          f"({', '.join(learned_methods())}), not to {name!r}")
     given = (settings or {}).get(cls.settings_key) if cls.settings_key else None
+    kwargs: dict[str, Any] = {"checkpoint": checkpoint} if name in learned_methods() else {}
     if given:
-        return cls(config=typed_settings(cls.settings_class, cls.settings_key, given))
-    return cls()
+        kwargs["config"] = typed_settings(cls.settings_class, cls.settings_key, given)
+    return cls(**kwargs)

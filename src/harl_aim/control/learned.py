@@ -19,7 +19,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
+from harl_aim.control.base import (
+    NO_COMMAND,
+    Command,
+    Controller,
+    learned_methods,
+    policy_method,
+    register_controller,
+)
 from harl_aim.errors import UsageError
 from harl_aim.rl.process import LEARNED_METHODS, Outcome
 from harl_aim.rl.rollout import DecisionClock
@@ -38,25 +45,28 @@ def policy_identity(method: str, checkpoint: str | None) -> dict[str, str] | Non
     """Which policy file a run of `method` uses, with its SHA-256 (None for the methods that
     need none): saved beside a run's results, so a retrained policy is never mistaken for the
     one a complete run measured."""
-    if method not in LEARNED_METHODS:
+    if method not in learned_methods():
         return None
-    path = Path(checkpoint) if checkpoint else shipped_policy(method)
+    path = Path(checkpoint) if checkpoint else shipped_policy(policy_method(method))
     digest = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else "missing"
     return {"path": str(path), "sha256": digest}
 
 
 class LearnedController(Controller):
     learned: ClassVar[bool] = True
+    policy_method: ClassVar[str | None] = None
+    """The learned method whose policy drives this controller (None: its own name)."""
 
     def __init__(self, checkpoint: str | Path | None = None) -> None:
         from harl_aim.rl.checkpoint import load_policy  # torch: only when a policy is used
 
-        path = Path(checkpoint) if checkpoint else shipped_policy(self.name)
+        method = self.policy_method or self.name
+        path = Path(checkpoint) if checkpoint else shipped_policy(method)
         if not checkpoint and not path.is_file():
-            raise UsageError(f"no {self.name} policy is shipped at {path}; train one with "
-                             f"`harl-aim train --method {self.name}` and pass --checkpoint")
+            raise UsageError(f"no {method} policy is shipped at {path}; train one with "
+                             f"`harl-aim train --method {method}` and pass --checkpoint")
         self.checkpoint = path
-        self.policy = load_policy(path, self.name)
+        self.policy = load_policy(path, method)
         self.outcomes: dict[int, Outcome] = {}
         """What the last decision earned (the rewards of training; for logs and tests)."""
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harl_aim.config import override
-from harl_aim.control import learned_methods
+from harl_aim.control import learned_methods, policy_method
 from harl_aim.control.learned import shipped_policy
 from harl_aim.evaluate import evaluate
 from harl_aim.experiments import runner
@@ -31,11 +31,11 @@ from harl_aim.scenario import ScenarioConfig
 from harl_aim.scenario.conflicts import compute_conflict_points
 from harl_aim.scenario.netfile import read_net
 
-REPRODUCED = ("fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "sac", "harl", "reservation",
-              "sumo-priority")
-"""The paper's six methods, in its tables' order, our stronger reservation baseline, and the
-do-nothing reference: SUMO's priority junction with nobody controlled, which a controller has
-to beat to earn its place."""
+REPRODUCED = ("fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "sac", "harl", "harl-shield",
+              "reservation", "sumo-priority")
+"""The paper's six methods, in its tables' order, HARL's policy behind our safety layer, our
+stronger reservation baseline, and the do-nothing reference: SUMO's priority junction with
+nobody controlled, which a controller has to beat to earn its place."""
 TRACED = ("harl", "reservation")
 """Methods whose trajectories are drawn: HARL and the strongest classical baseline."""
 TRACE_WINDOW_S = 120.0
@@ -62,7 +62,7 @@ def train_policies(grid: GridConfig, out: Path, train_cfg, train_flow: float,
 
     policies: dict[float, dict[str, str]] = {}
     for h in grid.hv_shares:
-        for method in learned_methods():
+        for method in sorted({policy_method(m) for m in learned_methods()}):
             folder = out / "train" / f"{method}-hv{h:g}"
             log(f"training {method} at {train_flow:g} veh/lane/h, HV share {h:g} -> {folder}")
             train(override(train_cfg, method=method),
@@ -70,6 +70,9 @@ def train_policies(grid: GridConfig, out: Path, train_cfg, train_flow: float,
                   resume=(folder / "checkpoints" / "last.pt").exists(),
                   progress=grid.progress)
             policies.setdefault(h, {})[method] = str(trained_policy(folder))
+        # a controller driven by another method's policy (harl-shield by harl's) takes it too
+        for m in learned_methods():
+            policies[h][m] = policies[h][policy_method(m)]
     return policies
 
 
@@ -110,7 +113,8 @@ def reproduce(grid: GridConfig, out: Path, log: Log,
             page.append(f"![{path.stem}](plots/{path.name})\n")
     # training curves: of the runs just trained, or the logs shipped beside the policies
     runs = [Path(p).parent for by in (policies or {}).values() for p in by.values()] or \
-        [p.parent for m in learned_methods() if (p := shipped_policy(m)).is_file()
+        [p.parent for m in learned_methods() if m == policy_method(m)
+         and (p := shipped_policy(m)).is_file()
          and (p.parent / "train.csv").is_file()]
     if runs:
         curves = plot_training(runs, out / "plots" / "training.png")

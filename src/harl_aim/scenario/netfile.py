@@ -56,6 +56,9 @@ class NetFile:
     incoming_edges: tuple[str, ...]
     """Ordered counter-clockwise by the direction they come from, starting from the south."""
     movements: tuple[Movement, ...]
+    yields: np.ndarray
+    """(M, M) True where movement i must yield to movement j by the junction's right of way
+    (its <request> response bits; all False on a junction that lists none)."""
 
     @property
     def path_lengths(self) -> np.ndarray:
@@ -158,4 +161,22 @@ def read_net(path: str | Path) -> NetFile:
                                ("from_edge", "from_lane", "to_edge", "to_lane", "direction",
                                 "internal_lanes", "path_length")))
                  for i, m in enumerate(movements)]
-    return NetFile(path, junction.get("id"), center, lanes, incoming, tuple(movements))
+    return NetFile(path, junction.get("id"), center, lanes, incoming, tuple(movements),
+                   _yields(junction, movements))
+
+
+def _yields(junction: ET.Element, movements: list[Movement]) -> np.ndarray:
+    """Right of way between movements from the junction's <request> elements: link i's
+    `response` has a 1 for each link j it must yield to, link 0 its last character. A link's
+    index is the place of its internal lane in the junction's `intLanes`."""
+    int_lanes = (junction.get("intLanes") or "").split()
+    link = [next((int_lanes.index(la) for la in m.internal_lanes if la in int_lanes), -1)
+            for m in movements]
+    response = {int(r.get("index")): r.get("response", "") for r in junction.iter("request")}
+    out = np.zeros((len(movements), len(movements)), dtype=bool)
+    for i, li in enumerate(link):
+        bits = response.get(li, "")
+        for j, lj in enumerate(link):
+            if li >= 0 and 0 <= lj < len(bits):
+                out[i, j] = bits[len(bits) - 1 - lj] == "1"
+    return out
