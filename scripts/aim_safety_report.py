@@ -1,7 +1,9 @@
-"""Summarize the AIM-safety grids (scripts/aim_safety_grid.sh, scripts/aim_other_nets.sh) as
-markdown: one table per folder of sweeps and HV share, a row per flow and method (mean ± 95 %
-CI over the seeds), then one line over every run below the folder (how many, how many
-collided, how many deadlocked, the most collisions in one run).
+"""Summarize folders of sweeps (the AIM-safety grids of scripts/aim_safety_grid.sh and
+scripts/aim_other_nets.sh, or any `harl-aim sweep` outputs) as markdown: one table per folder
+of sweeps and HV share, a row per flow and method (mean ± 95 % CI over the seeds), the
+controllers' own figures (e.g. harl-shield's interventions, the mean over seeds), then one line
+over every run below the folder (how many, how many collided, how many deadlocked, the most
+collisions in one run).
 
     python scripts/aim_safety_report.py results/aim-safety [results/aim-other-nets]
 """
@@ -50,6 +52,24 @@ def tables(root: Path) -> str:
     return "\n".join(out)
 
 
+def controller_figures(root: Path) -> str:
+    """Mean over seeds of every figure a controller added to metrics.json, per folder of seeds
+    (runs/METHOD/flowF, whose seedS folders hold the runs)."""
+    fields = {c[0] for c in COLUMNS} | {"method", "collisions", "t_cross_std", "backlog",
+                                        "deadlock_start_s", "time_loss_mean", "vehicles_arrived",
+                                        "vehicles_measured"}
+    groups: dict[Path, list[dict[str, float]]] = {}
+    for path in sorted(root.rglob("metrics.json")):
+        metrics = json.loads(path.read_text())
+        own = {k: v for k, v in metrics.items() if k not in fields}
+        if own:
+            groups.setdefault(path.parents[1].relative_to(root), []).append(own)
+    lines = [f"- `{where}` ({len(rows)} runs): " + ", ".join(
+        f"{k}={sum(r[k] for r in rows) / len(rows):.3g}" for k in rows[0])
+        for where, rows in sorted(groups.items())]
+    return "\n".join(lines)
+
+
 def runs_summary(root: Path) -> str:
     metrics = sorted(root.rglob("metrics.json"))
     data = [json.loads(p.read_text()) for p in metrics]
@@ -71,6 +91,9 @@ def main(argv: list[str]) -> int:
             print(f"aim_safety_report: {root} is not a folder", file=sys.stderr)
             return 2
         print(tables(root))
+        figures = controller_figures(root)
+        if figures:
+            print(figures + "\n")
         print(runs_summary(root) + "\n")
     return 0
 

@@ -22,6 +22,7 @@ def harl_aim(*args: str) -> subprocess.CompletedProcess:
     (["--method", "nope"], "unknown method 'nope'; known:"),
     (["--net", "does/not/exist.net.xml"], "net file not found: does/not/exist.net.xml"),
     (["--net", "pyproject.toml"], "is not valid XML"),
+    (["--net", "src"], "net file src is a folder; give the .net.xml file in it"),
     (["--flow", "lots"], "argument --flow: invalid float value: 'lots'"),
 ])
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, args, says):

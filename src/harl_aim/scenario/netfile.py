@@ -93,6 +93,8 @@ def _shape(text: str) -> np.ndarray:
 def read_net(path: str | Path) -> NetFile:
     """Parse a SUMO .net.xml with one intersection; a bad file raises UsageError saying why."""
     path = Path(path)
+    if path.is_dir():
+        raise UsageError(f"net file {path} is a folder; give the .net.xml file in it")
     if not path.is_file():
         raise UsageError(f"net file not found: {path}")
     try:
