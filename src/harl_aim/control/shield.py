@@ -5,9 +5,9 @@ The policy decides every CAV's target speed exactly as in `harl` (same policy fi
 decision process and clock, same net without a signal). Every SUMO step the reservation core
 of `control/aim.py` then decides what a CAV may do with it:
 - a CAV is let over the stop line, onto the junction's conflict zones, only on a slot the core
-  holds for it; to be granted, a CAV asks as `reservation`'s do (the front of its lane, within
-  the request distance, an exact trajectory at the top acceleration) and, once granted, drives
-  that trajectory, which the core checks and keeps at every step;
+  holds for it; to be granted, a CAV asks as `reservation`'s do (the front of its lane, an
+  exact trajectory at the top acceleration), from anywhere in the policy's control zone, and,
+  once granted, drives that trajectory, which the core checks and keeps at every step;
 - a CAV without a slot gets the policy's speed as long as it can still stop before the line,
   and otherwise the strongest speed that can (the core's `hold`);
 - HVs (`--set shield.hvs=...`): by default (`lights`) they wait for a slot behind a virtual
@@ -34,6 +34,7 @@ from harl_aim.control.aim import AIMConfig, AIMController
 from harl_aim.control.base import Command, register_controller
 from harl_aim.control.learned import LearnedController
 from harl_aim.scenario.build import Scenario
+from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.sim.snapshot import Snapshot
 
 INTERVENTION_M_S = 0.1
@@ -45,6 +46,9 @@ HV_MODES = ("lights", "right-of-way")
 
 @dataclass(frozen=True)
 class ShieldConfig(AIMConfig):
+    request_distance: float = param(CONTROL_ZONE_M, "CAVs ask for a reservation from this "
+                                    "distance to the stop line (default: the policy's whole "
+                                    "control zone)", "m", gt=0)
     hvs: str = param("lights", "how HVs cross: 'lights' (a virtual traffic light, as under "
                      "reservation) or 'right-of-way' (SUMO's priority rules, as under harl)")
 
