@@ -246,7 +246,9 @@ class AIMController(Controller):
 
     def reset(self, scenario: Scenario, signal_links: np.ndarray | None) -> None:
         super().reset(scenario, signal_links)
-        cfg, net = self.config, scenario.net_signalized
+        # the net the vehicles drive on: its internal lanes' shapes and lengths are the zones'
+        cfg = self.config
+        net = scenario.net_signalized if self.signalized else scenario.net
         zones = compute_conflict_zones(net, scenario.vehicles.width + cfg.lateral_gap)
         self.zones = zones
         length = scenario.vehicles.length
