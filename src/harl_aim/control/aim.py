@@ -485,10 +485,11 @@ class AIMController(Controller):
 
     def _book_hvs(self, snap: Snapshot) -> None:
         """Without lights: book every HV within the request distance afresh from its state, on
-        its bounds; an HV whose movement yields to another one, while before the line, from its
-        earliest arrival on with no end (it may wait there for as long as SUMO's right of way
-        has it wait). An HV behind a vehicle of its lane that holds no booking is not booked:
-        it cannot reach the line first."""
+        its bounds; an HV whose movement yields to another one from its earliest arrival on
+        with no end in each zone it has not yet left (it may wait for as long as SUMO's right of
+        way has it wait, at the line or, turning left, inside the junction). An HV behind a
+        vehicle of its lane that holds no booking is not booked: it cannot reach the line
+        first."""
         cfg, now = self.config, snap.time
         d_all = snap.dist_to_stop
         hv = snap.is_hv & (d_all <= cfg.request_distance) \
@@ -505,8 +506,8 @@ class AIMController(Controller):
             m, d, v = int(snap.movement[row]), float(snap.dist_to_stop[row]), \
                 float(snap.speed[row])
             start, end = self._bounds(m, d, v, now)
-            if d > -LINE_EPS_M and self.scenario.net.yields[m].any():
-                end = np.where(end > -np.inf, np.inf, end)  # it may wait at the line
+            if self.scenario.net.yields[m].any():  # it may wait, at the line or inside
+                end = np.where(end > -np.inf, np.inf, end)
             vid = int(snap.index[row])
             if d > -LINE_EPS_M and self._hv_can_yield(d, v) \
                     and not self._let_go(row, snap, hv):
