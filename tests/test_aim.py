@@ -6,11 +6,8 @@ import pytest
 
 from harl_aim.control import make_controller
 from harl_aim.control.aim import MAX_PLATOON, ConflictSchedule, travel_time
-from harl_aim.evaluate import RunConfig, control_step
-from harl_aim.metrics import Recorder
 from harl_aim.scenario import WINDOW_START_M, ScenarioConfig, build_scenario
 from harl_aim.scenario.demand import Demand
-from harl_aim.sim.simulation import Simulation
 from harl_aim.sim.snapshot import Snapshot
 
 
@@ -31,22 +28,6 @@ def test_schedule_conflict_check():
     assert sched.is_free(np.array([0]), np.array([12.0]), np.array([14.0]))  # touches only
     assert sched.is_free(np.array([1]), np.array([10.0]), np.array([13.0]))  # other point
     assert not sched.is_free(np.array([1, 2]), np.array([0.0, 12.5]), np.array([1.0, 12.6]))
-
-
-def _run(tmp_path, method, demand=None, flow=600.0, hv_share=0.8, duration=240.0, seed=2):
-    run = RunConfig(duration=duration, warmup=0.0)
-    sc = build_scenario(ScenarioConfig(flow=flow, hv_share=hv_share), tmp_path,
-                        end_time=run.end_time, seed=seed, demand=demand)
-    ctrl = make_controller(method)
-    rec = Recorder(len(sc.demand), sc.net.path_lengths, run.step_length)
-    entered = np.full(len(sc.demand), np.nan)
-    with Simulation(sc, signalized=ctrl.signalized) as sim:
-        ctrl.reset(sc, sim.signal_links)
-        for _ in range(round(run.end_time / run.step_length)):
-            snap = control_step(sim, ctrl, rec)
-            inside = snap.index[snap.dist_to_stop < 0]
-            entered[inside] = np.fmin(entered[inside], snap.time)
-    return sc, ctrl, rec, entered
 
 
 def _snap(t, index, movement, dist, speed):
@@ -85,8 +66,8 @@ def test_strict_fcfs_holds_a_later_conflicting_request(tmp_path, method, later_g
 
 @pytest.mark.sumo
 @pytest.mark.parametrize("method", ["fcfs-vtl", "fcfs-vtl-platoon", "reservation"])
-def test_no_vehicle_enters_without_a_grant_and_none_collides(tmp_path, method):
-    _, ctrl, rec, entered = _run(tmp_path, method, hv_share=0.5)
+def test_no_vehicle_enters_without_a_grant_and_none_collides(run_controller, method):
+    _, ctrl, rec, entered = run_controller(method, hv_share=0.5)
     went_in = ~np.isnan(entered)
     assert went_in.sum() > 50
     assert np.all(ctrl.granted_at[went_in] <= entered[went_in])
@@ -95,18 +76,18 @@ def test_no_vehicle_enters_without_a_grant_and_none_collides(tmp_path, method):
 
 
 @pytest.mark.sumo
-def test_platoons_form_and_never_exceed_eight(tmp_path):
-    _, ctrl, _, _ = _run(tmp_path, "fcfs-vtl-platoon", flow=1200.0, hv_share=0.5)
+def test_platoons_form_and_never_exceed_eight(run_controller):
+    _, ctrl, _, _ = run_controller("fcfs-vtl-platoon", flow=1200.0, hv_share=0.5)
     assert ctrl.group_size.max() > 1  # platoons did form
     assert ctrl.group_size.max() <= MAX_PLATOON
 
 
 @pytest.mark.sumo
-def test_lone_cav_under_reservation_crosses_near_free_flow(tmp_path):
+def test_lone_cav_under_reservation_crosses_near_free_flow(run_controller):
     movement = 1  # straight
     demand = Demand(depart=np.array([1.0]), movement=np.array([movement]),
                     is_hv=np.array([False]))
-    sc, _, rec, _ = _run(tmp_path, "reservation", demand=demand, duration=60.0)
+    sc, _, rec, _ = run_controller("reservation", demand=demand, duration=60.0)
     free_flow = (WINDOW_START_M + sc.net.movements[movement].path_length) / 15.0
     assert rec.t_exit[0] - rec.t_enter[0] == pytest.approx(free_flow, abs=0.2)
 

@@ -8,10 +8,8 @@ import pytest
 from harl_aim.control import make_controller
 from harl_aim.control.learned import shipped_policy
 from harl_aim.errors import UsageError
-from harl_aim.evaluate import RunConfig, control_step, evaluate
-from harl_aim.metrics import Recorder
-from harl_aim.scenario import ScenarioConfig, build_scenario
-from harl_aim.sim.simulation import Simulation
+from harl_aim.evaluate import RunConfig, evaluate
+from harl_aim.scenario import ScenarioConfig
 from harl_aim.sim.snapshot import Snapshot
 
 pytestmark = [pytest.mark.sumo,
@@ -53,20 +51,10 @@ def test_a_cav_without_a_slot_keeps_able_to_stop(default_scenario):
 
 
 @pytest.mark.parametrize("hvs", ["lights", "right-of-way"])
-def test_no_cav_enters_without_a_slot_and_none_collides(tmp_path, hvs):
-    run = RunConfig(duration=200.0, warmup=0.0)
-    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.5), tmp_path,
-                        end_time=run.end_time, seed=3)
-    ctrl = make_controller("harl-shield", settings={"shield": {"hvs": hvs}})
+def test_no_cav_enters_without_a_slot_and_none_collides(run_controller, hvs):
+    sc, ctrl, rec, entered = run_controller("harl-shield", settings={"shield": {"hvs": hvs}},
+                                            flow=900.0, hv_share=0.5, duration=200.0, seed=3)
     assert ctrl.signalized == (hvs == "lights")
-    rec = Recorder(len(sc.demand), sc.net.path_lengths, run.step_length)
-    entered = np.full(len(sc.demand), np.nan)
-    with Simulation(sc, signalized=ctrl.signalized) as sim:
-        ctrl.reset(sc, sim.signal_links)
-        for _ in range(round(run.end_time / run.step_length)):
-            snap = control_step(sim, ctrl, rec)
-            inside = snap.index[snap.dist_to_stop < 0]
-            entered[inside] = np.fmin(entered[inside], snap.time)
     cav = ~sc.demand.is_hv
     went_in = cav & ~np.isnan(entered)
     assert went_in.sum() > 20

@@ -127,14 +127,6 @@ class ConflictSchedule:
     def __init__(self, n_slots: int) -> None:
         self.intervals: list[list[tuple[float, float, int]]] = [[] for _ in range(n_slots)]
 
-    @property
-    def start(self) -> list[np.ndarray]:
-        return [np.array([a for a, _, _ in iv], dtype=float) for iv in self.intervals]
-
-    @property
-    def end(self) -> list[np.ndarray]:
-        return [np.array([b for _, b, _ in iv], dtype=float) for iv in self.intervals]
-
     def is_free(self, slots: np.ndarray, start: np.ndarray, end: np.ndarray,
                 ignore: frozenset[int] = frozenset()) -> bool:
         """No interval in `slots`, of a vehicle not in `ignore`, overlaps the one given."""
@@ -664,10 +656,10 @@ class AIMController(Controller):
         speed = np.maximum(snap.speed[row], cfg.zone_speed_floor)
         clear = (flat.far[j] - past[row]) / speed
         booked_end = np.full(len(row), np.nan)
-        for n_, (r, jj) in enumerate(zip(row.tolist(), j.tolist())):
+        for e, (r, jj) in enumerate(zip(row.tolist(), j.tolist())):
             booking = self.bookings.get(int(snap.index[r]))
             if booking is not None:
-                booked_end[n_] = booking.end[jj - flat.first[snap.movement[r]]] - snap.time
+                booked_end[e] = booking.end[jj - flat.first[snap.movement[r]]] - snap.time
         clear = np.where(np.isnan(booked_end), clear + cfg.margin, booked_end)
         n = self.n_zones
         clear_at = np.full((n, 2), -np.inf)  # per zone and side (which of its two movements)
