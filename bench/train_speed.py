@@ -1,22 +1,26 @@
-"""Speed of HARL training at 900 veh/lane/h on this machine: simulated seconds per wall second,
-gradient updates per second (all four agents together), and where the time goes (SUMO with
-the metrics recorder, building decisions: reservation table and observations, policy
-inference, gradient updates, the rest: transitions, memories, bookkeeping).
+"""Speed of HARL training at 900 veh/lane/h on this machine, in the steady state in which every
+agent updates at every lower decision step: simulated seconds per wall second, gradient updates
+per second (all four agents together), and where the time goes (SUMO with the metrics
+recorder, building decisions: reservation table and observations, policy inference, gradient
+updates, and with workers the learner's wait for their chunks).
 
-The training runs exactly as `harl-aim train` does, with Table 3's settings (batch 256,
-one update per agent and lower step), after a short random phase so the memories hold a
-batch; one epoch of `--episode-length` simulated seconds, no checkpoint written. The last
-line is `sim_s_per_wall_s=<value>`.
+The training runs as `harl-aim train` does, with Table 3's settings (batch 256, one update of
+every agent per lower step) and train's defaults for the rest unless given. First epochs of
+the policies' actions, not timed, fill the memories with at least a batch each (the learning
+starts when every memory holds one); the next epoch, timed, learns at every decision. No checkpoint
+is written. The last line is `sim_s_per_wall_s=<value>` of the timed epoch.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
 
 from harl_aim.rl.config import SACConfig, TrainConfig
+from harl_aim.rl.sac import resolved_precision
 from harl_aim.rl.trainer import Trainer
 from harl_aim.scenario import ScenarioConfig
 
@@ -24,28 +28,53 @@ from harl_aim.scenario import ScenarioConfig
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--episode-length", type=float, default=600.0,
-                   help="controlled simulated time [s]")
+                   help="controlled simulated time of each epoch [s] (default 600)")
     p.add_argument("--method", default="harl", help="harl or sac")
-    p.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h]")
+    p.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h] (default 900)")
+    p.add_argument("--hv-share", type=float, default=ScenarioConfig.hv_share,
+                   help=f"(default {ScenarioConfig.hv_share:g})")
+    p.add_argument("--hidden", type=int, default=SACConfig.hidden,
+                   help=f"units per hidden layer (default train's, {SACConfig.hidden})")
+    p.add_argument("--precision", default=SACConfig.precision,
+                   help=f"float32, bfloat16 or auto (default train's, {SACConfig.precision})")
+    p.add_argument("--workers", type=int, default=1,
+                   help="simulation workers on Ray; 0: in the learner's process (default 1)")
     args = p.parse_args()
-    cfg = TrainConfig(method=args.method, epochs=1, episode_length=args.episode_length,
-                      warmup=60.0, learning_starts=30.0, seed=7)
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    cfg = TrainConfig(method=args.method, episode_length=args.episode_length, warmup=60.0,
+                      learning_starts=0.0, seed=7)
+    sac = SACConfig(hidden=args.hidden, precision=args.precision)
+    scenario = ScenarioConfig(flow=args.flow, hv_share=args.hv_share)
     with tempfile.TemporaryDirectory() as tmp:
-        trainer = Trainer(cfg, ScenarioConfig(flow=args.flow), SACConfig(), Path(tmp))
-        started = time.perf_counter()
-        row = trainer.run_epoch()
-        wall = time.perf_counter() - started
+        trainer = Trainer(cfg, scenario, sac, Path(tmp), workers=args.workers)
+        try:
+            filled = 0
+            while any(len(m) < sac.batch_size for m in trainer.memories.values()):
+                trainer.run_epoch()  # untimed: until every memory holds a batch
+                filled += 1
+            trainer.seconds.clear()
+            updates_before = trainer.updates()
+            started = time.perf_counter()
+            row = trainer.run_epoch()
+            wall = time.perf_counter() - started
+        finally:
+            trainer.close()
     parts = dict(trainer.seconds)
-    parts["other"] = wall - sum(parts.values())
-    simulated = cfg.warmup + cfg.episode_length
-    updates = sum(agent.updates for agent in trainer.agents.values())
-    print(f"{args.method} at {args.flow:g} veh/lane/h: {simulated:g} s simulated "
-          f"({cfg.warmup:g} s uncontrolled warm-up) in {wall:.1f} s wall, "
-          f"{int(row['decisions'])} lower steps, {updates} gradient updates, "
+    simulated = args.workers * (cfg.warmup + cfg.episode_length) if args.workers else \
+        cfg.warmup + cfg.episode_length
+    updates = trainer.updates() - updates_before
+    where = f"{args.workers} worker(s) on Ray" if args.workers else "one process"
+    print(f"{args.method} at {args.flow:g} veh/lane/h, HV share {args.hv_share:g}, hidden "
+          f"{args.hidden}, {resolved_precision(sac.precision)} precision, {where}, after "
+          f"{filled} untimed epoch(s): {simulated:g} s simulated "
+          f"({cfg.warmup:g} s uncontrolled warm-up per episode) in {wall:.1f} s wall, "
+          f"{updates} gradient updates, "
           f"{sum(int(row[f'train/agent{a}/transitions']) for a in trainer.agents_of)} "
           "transitions")
-    for name in ("sumo", "observe", "inference", "update", "other"):
-        print(f"  {name:<10} {parts[name]:7.1f} s  {100 * parts[name] / wall:5.1f} %")
+    for name in ("sumo", "observe", "inference", "update", "wait"):
+        if name in parts:
+            print(f"  {name:<10} {parts[name]:7.1f} s  {100 * parts[name] / wall:5.1f} % of "
+                  "the wall time")
     print(f"updates_per_s={updates / wall:.1f}")
     print(f"sim_s_per_wall_s={simulated / wall:.2f}")
 

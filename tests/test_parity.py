@@ -27,7 +27,7 @@ def _policy(method, scenario, path):
     dims = process.obs_dims()
     actors = {a: SAC(dims[a], np.array([process.action_bounds(a)[0]]),
                      np.array([process.action_bounds(a)[1]]), SACConfig(hidden=32),
-                     seed=a).actor for a in process.agents}
+                     seed=a).export_actor() for a in process.agents}
     checkpoint.save(path, checkpoint.policy_data(process, actors, 32, {}))
     return checkpoint.load_policy(path, method)
 

@@ -1,5 +1,6 @@
 """SAC: its losses on tiny hand-computed cases, the target update, the replay memory's
-termination/truncation split, the squashed policy, and the Pendulum learning threshold."""
+termination/truncation split, the squashed policy, a group's update against its members' own,
+and the Pendulum learning threshold."""
 
 import math
 
@@ -7,7 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from harl_aim.rl.buffers import ReplayBuffer
+from harl_aim.rl.buffers import Batch, ReplayBuffer
+from harl_aim.rl.config import SACConfig
 from harl_aim.rl.sac import (
     SAC,
     alpha_loss,
@@ -74,10 +76,48 @@ def test_buffer_dones_are_the_terminations_row_for_row():
 def test_squashed_policy_stays_in_bounds_and_log_prob_is_finite():
     agent = SAC(3, np.array([-2.0]), np.array([2.0]), seed=1)
     with torch.no_grad():
-        a, log_pi, mean = agent.actor(torch.randn(1000, 3) * 10)
+        a, log_pi, mean = agent.actor(torch.randn(1, 1000, 3) * 10)
     assert float(a.abs().max()) <= 2.0 and float(mean.abs().max()) <= 2.0
     assert torch.isfinite(log_pi).all()
     assert math.isclose(agent.alpha.item(), 0.2, rel_tol=1e-6)
+
+
+def _batch(rng, n, dim):
+    return Batch(rng.uniform(-1, 1, (n, dim)).astype(np.float32),
+                 rng.uniform(-1, 1, (n, 1)).astype(np.float32),
+                 rng.normal(size=n).astype(np.float32),
+                 rng.uniform(-1, 1, (n, dim)).astype(np.float32),
+                 (rng.random(n) < 0.2).astype(np.float32))
+
+
+def test_a_group_updates_each_member_as_it_would_update_alone():
+    dims, cfg = [5, 7, 4], SACConfig(hidden=16, precision="float32")
+    group = SAC(dims, np.array([-1.0]), np.array([3.0]), cfg, seed=0)
+    alone = [SAC(d, np.array([-1.0]), np.array([3.0]), cfg, seed=9) for d in dims]
+    with torch.no_grad():  # the members' weights, without the padding of the narrower inputs
+        for g, agent in enumerate(alone):
+            for mine, theirs in zip(agent.actor.parameters(), group.actor.parameters()):
+                mine.copy_(theirs[g:g + 1, :mine.shape[1]])
+            for name in ("vf", "vf_target", "qfs"):
+                for mine, theirs in zip(getattr(agent, name).parameters(),
+                                        getattr(group, name).parameters()):
+                    mine.copy_(theirs[g:g + 1, :mine.shape[1]])
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        batches = [_batch(rng, 32, d) for d in dims]
+        noise = torch.randn(len(dims), 32, 1)
+        together = group.update_group(batches, noise)
+        for g, agent in enumerate(alone):
+            own = agent.update_group([batches[g]], noise[g:g + 1])
+            for name, value in own.items():
+                assert together[name][g] == pytest.approx(value[0], rel=1e-4, abs=1e-6), name
+    obs = rng.uniform(-1, 1, (6, 7)).astype(np.float32)
+    np.testing.assert_allclose(group.act(obs, deterministic=True, member=1),
+                               alone[1].act(obs, deterministic=True), rtol=1e-4, atol=1e-6)
+    # the exported plain actor (what policy files hold) acts as its member does
+    with torch.no_grad():
+        _, _, mean = group.export_actor(2)(torch.as_tensor(obs[:, :4]))
+    np.testing.assert_allclose(mean.numpy(), group.act(obs[:, :4], True, member=2), rtol=1e-5)
 
 
 @pytest.mark.slow

@@ -12,10 +12,10 @@ import pytest
 import torch
 
 from harl_aim.rl.buffers import ReplayBuffer
+from harl_aim.rl.collect import Transitions
 from harl_aim.rl.config import SACConfig
 from harl_aim.rl.process import Outcome
 from harl_aim.rl.sac import SAC
-from harl_aim.rl.trainer import Transitions
 
 TINY = ["--flow", "900", "--hv-share", "0.5", "--episode-length", "15", "--warmup", "10",
         "--learning-starts", "5", "--batch-size", "16", "--hidden", "32", "--no-progress"]
@@ -46,8 +46,11 @@ def test_transitions_pair_decisions_rewards_and_next_states():
     assert np.array_equal(by_reward[-1.0][1], nxt_obs[1])
     # the end of the episode cuts 9's and 7's decisions: dropped, not made terminal
     t.feedback(_outcome([9, 7], [-1.0, -1.0], [False, False], truncated=True))
+    rows = t.take()
+    assert len(rows[2]) == 3 and not t.ready and t.take() is None
     memory = ReplayBuffer(10, 2, 1)
-    assert t.drain_into(memory) == 3 and len(memory) == 3 and not t.ready
+    memory.add(*rows)
+    assert len(memory) == 3
     assert sorted(memory.terminations[:3].tolist()) == [0.0, 0.0, 1.0]
 
 
@@ -86,6 +89,32 @@ def test_replay_memory_and_agent_state_round_trip(tmp_path):
 def _train(out, *extra, **kwargs):
     return subprocess.run([sys.executable, "-m", "harl_aim.cli", "train", "--out", str(out),
                            *TINY, *extra], capture_output=True, text=True, **kwargs)
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
+    """`--workers 1`: the episodes run in a Ray worker while this process learns; the log, the
+    policy and the number of updates per decision are those of the in-process trainer."""
+    logs = {}
+    for workers in ("0", "1"):
+        out = tmp_path / f"w{workers}"
+        # batches of 4: the junction agents' memories hold one during epoch 2
+        res = _train(out, "--epochs", "2", "--batch-size", "4", "--workers", workers,
+                     timeout=300)
+        assert res.returncode == 0, res.stderr
+        header, *rows = (out / "train.csv").read_text().splitlines()
+        logs[workers] = [dict(zip(header.split(","), r.split(","))) for r in rows]
+        data = torch.load(out / "policy.pt", weights_only=True)
+        assert data["method"] == "harl" and set(data["actors"]) == {"1", "2", "3", "4"}
+    for ours, theirs in zip(logs["0"], logs["1"]):
+        assert ours["decisions"] == theirs["decisions"] and ours["sim_time_s"] == \
+            theirs["sim_time_s"]
+    # both learned in epoch 2, once every memory held a batch
+    assert float(logs["0"][1]["time/updates_per_s"]) > 0
+    assert float(logs["1"][1]["time/updates_per_s"]) > 0
+    res = _train(tmp_path / "bad", "--workers", "-1")
+    assert res.returncode == 2 and "--workers must be in [0, 256]" in res.stderr
 
 
 @pytest.mark.sumo

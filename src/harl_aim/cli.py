@@ -105,6 +105,11 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--resume", action="store_true",
                     help="continue from OUT/checkpoints/last.pt (same flags, more --epochs ok)")
     tr.add_argument("--no-progress", action="store_true", help="one line per epoch, no bar")
+    tr.add_argument("--workers", type=int, default=0,
+                    help="simulation workers on Ray, each on a CPU of its own, while this "
+                    "process learns; 0: the episodes run in this process, deterministic "
+                    "(default 0, at most 256)")
+    tr.add_argument("--address", help="host:port of an existing Ray cluster for the workers")
     add_arguments(tr, TrainConfig, [f.name for f in dataclasses.fields(TrainConfig)])
     add_arguments(tr, SACConfig, [f.name for f in dataclasses.fields(SACConfig)])
     add_arguments(tr, ScenarioConfig, SCENARIO_FLAGS)
@@ -282,9 +287,18 @@ def _cmd_train(ns: argparse.Namespace) -> None:
     from harl_aim.rl.trainer import train
 
     cfg = from_args(TrainConfig, ns)
+    if not 0 <= ns.workers <= 256:
+        raise UsageError(f"--workers must be in [0, 256] (got {ns.workers})")
+    if ns.address:
+        if not ns.workers:
+            raise UsageError("--address needs --workers N (N >= 1): the workers run there")
+        from harl_aim.cluster import check_address
+
+        check_address(ns.address)
     started = time.perf_counter()
     trainer = train(cfg, from_args(ScenarioConfig, ns), from_args(SACConfig, ns), ns.out,
-                    resume=ns.resume, progress=not ns.no_progress)
+                    resume=ns.resume, progress=not ns.no_progress, workers=ns.workers,
+                    address=ns.address)
     best = trainer.best or {}
     print(f"{cfg.method}: {trainer.epoch} epochs ({trainer.decisions * LOWER_DT:.0f} s "
           f"simulated in all) in {time.perf_counter() - started:.0f} s wall this call")

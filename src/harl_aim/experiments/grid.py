@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from harl_aim.cluster import check_address
 from harl_aim.config import FieldError, check_fields, override, param
 from harl_aim.control import check_settings, make_controller
 from harl_aim.errors import UsageError
@@ -86,7 +87,7 @@ class GridConfig:
         for m in self.methods:  # a missing or unreadable policy fails now
             make_controller(m, self.checkpoints.get(m), self.settings)
         if self.address:
-            runner.check_address(self.address)
+            check_address(self.address)
 
     def outs(self, out: Path) -> list[Path]:
         """The folder of each HV share's runs."""

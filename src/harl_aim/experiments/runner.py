@@ -14,15 +14,14 @@ import json
 import os
 import shutil
 import signal
-import socket
 import time
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
+from harl_aim.cluster import init_ray
 from harl_aim.control import make_controller
 from harl_aim.control.learned import policy_identity
-from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
 from harl_aim.io import atomic_write_text
 from harl_aim.metrics.aggregate import Summary
@@ -108,19 +107,6 @@ def remove_scratch(out: Path) -> None:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def check_address(address: str) -> None:
-    """Fail fast, in one line, when a Ray head is not reachable at host:port."""
-    host, _, port = address.rpartition(":")
-    if not host or not port.isdigit():
-        raise UsageError(f"--address must be host:port of a Ray head (got {address!r})")
-    try:
-        with socket.create_connection((host, int(port)), timeout=3.0):
-            pass
-    except OSError as exc:
-        raise UsageError(f"cannot reach a Ray cluster at {address} ({exc.strerror or exc})")\
-            from None
-
-
 def run_all(specs: list[RunSpec], workers: int, address: str | None,
             progress: bool = True) -> list[dict]:
     """Run the specs on Ray (a local cluster of `workers` CPUs unless `address` is given).
@@ -128,22 +114,12 @@ def run_all(specs: list[RunSpec], workers: int, address: str | None,
     On Ctrl-C, stops every run before raising KeyboardInterrupt, so that nothing writes into the
     output folder once the caller has removed the scratch folders.
     """
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    import logging
-
-    import ray
     from tqdm import tqdm
 
     results: list[dict] = []
     pending: list = []
     try:
-        if address:
-            ray.init(address=address, logging_level=logging.ERROR, log_to_driver=False)
-        else:
-            # "local": always a cluster of our own, never one named by RAY_ADDRESS or left behind
-            # by a `ray start` in /tmp/ray, which would refuse num_cpus
-            ray.init(address="local", num_cpus=workers, include_dashboard=False,
-                     logging_level=logging.ERROR, log_to_driver=False)
+        ray = init_ray(workers, address)
         # one process per run: libsumo holds one simulation per process; a run whose worker dies
         # fails instead of starting again
         remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(execute)

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from harl_aim.config import check_fields, param
+from harl_aim.config import FieldError, check_fields, param
 from harl_aim.rl.process import learned_method
 from harl_aim.scenario.config import CONTROL_ZONE_M
+
+PRECISIONS = ("auto", "float32", "bfloat16")
 
 
 @dataclass(frozen=True)
@@ -21,10 +23,17 @@ class SACConfig:
     alpha: float = param(0.2, "initial temperature (Table 3)", "", gt=0)
     autotune: int = param(1, "tune alpha automatically (1) or keep it (0)", "", ge=0, le=1)
     twin_q: int = param(1, "two Q networks and their minimum (1) or one (0)", "", ge=0, le=1)
-    hidden: int = param(256, "units of each of the two hidden layers", "", ge=1)
+    hidden: int = param(128, "units of each of the two hidden layers (the paper gives none; "
+                        "chosen by measurement, docs/design.md)", "", ge=1)
+    precision: str = param("auto", "the updates' matrix products: float32, bfloat16 (weights "
+                           "and optimizer stay float32), or auto (bfloat16 where the CPU has "
+                           "bfloat16 units: AMX or AVX-512 BF16)")
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.precision not in PRECISIONS:
+            raise FieldError("precision", f"must be one of {', '.join(PRECISIONS)} "
+                             f"(got {self.precision!r})")
 
 
 @dataclass(frozen=True)

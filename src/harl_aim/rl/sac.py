@@ -8,9 +8,22 @@ Objectives (the paper's J_V, J_Q, J_pi), with a~ sampled fresh from the policy:
     J_pi = E[ alpha log pi(a~|s) - Q(s, a~) ]
     J_alpha = E[ -log alpha (log pi(a~|s) + target_entropy) ]   (Haarnoja et al. 2018b)
 Names follow CleanRL (qf1, qf2, log_pi, target_entropy).
+
+`SAC` trains a group of such agents at once (HARL's four; one for the single-level baseline and
+for gymnasium tasks): each network of the group is one set of stacked weights, applied with
+batched matrix products, so the four agents' updates cost one update's Python and dispatch
+overhead, not four. The members stay independent: each has its own inputs (padded with zeros to
+the widest member's; a zero input has no effect on the outputs or the gradients), its own
+temperature and its own optimizer moments (Adam is elementwise), and the group's loss is the sum
+of the members' losses, so each member gets its own gradient. Updating the group is, member by
+member, the same arithmetic as updating each agent alone (tests/test_sac.py checks it); the
+members update together, so they also share Adam's step count.
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Sequence
 
 import numpy as np
 import torch
@@ -22,8 +35,6 @@ from harl_aim.rl.config import SACConfig
 # log-std bounds of the Gaussian before tanh, as in the reference implementation of
 # Haarnoja et al. (softlearning) and SB3's LOG_STD_MIN/MAX
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
-
-
 
 
 def mlp(n_in: int, n_out: int, hidden: int) -> nn.Sequential:
@@ -54,24 +65,28 @@ class Actor(nn.Module):
         return y * self.scale + self.bias, log_pi, torch.tanh(mean) * self.scale + self.bias
 
 
+# Each loss is a mean over the batch (the last dimension): one value per member for a group's
+# (G, B) inputs. Their sum over members has each member's own gradient.
+
+
 def value_loss(v: torch.Tensor, q_new: torch.Tensor, log_pi: torch.Tensor,
                alpha: torch.Tensor) -> torch.Tensor:
-    return 0.5 * ((v - (q_new - alpha * log_pi).detach()) ** 2).mean()
+    return 0.5 * ((v - (q_new - alpha * log_pi).detach()) ** 2).mean(-1)
 
 
 def q_loss(q: torch.Tensor, rewards: torch.Tensor, dones: torch.Tensor, v_next: torch.Tensor,
            gamma: float) -> torch.Tensor:
     target = (rewards + gamma * (1.0 - dones) * v_next).detach()
-    return 0.5 * ((q - target) ** 2).mean()
+    return 0.5 * ((q - target) ** 2).mean(-1)
 
 
 def policy_loss(log_pi: torch.Tensor, q_new: torch.Tensor, alpha: torch.Tensor) -> torch.Tensor:
-    return (alpha * log_pi - q_new).mean()
+    return (alpha * log_pi - q_new).mean(-1)
 
 
 def alpha_loss(log_alpha: torch.Tensor, log_pi: torch.Tensor,
                target_entropy: float) -> torch.Tensor:
-    return (-log_alpha * (log_pi + target_entropy).detach()).mean()
+    return (-log_alpha * (log_pi + target_entropy).detach()).mean(-1)
 
 
 @torch.no_grad()
@@ -81,91 +96,247 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
         t.mul_(1.0 - tau).add_(s, alpha=tau)
 
 
+def resolved_precision(precision: str) -> str:
+    """`SACConfig.precision` with auto decided for this CPU."""
+    if precision != "auto":
+        return precision
+    cpu = torch.cpu
+    fast = any(getattr(cpu, name, lambda: False)()  # private probes: absent is "no"
+               for name in ("_is_amx_tile_supported", "_is_avx512_bf16_supported"))
+    return "bfloat16" if fast else "float32"
+
+
+class GroupLinear(nn.Module):
+    """G independent linear layers applied as one batched product: (G, B, n_in) ->
+    (G, B, n_out). Member g is initialized as `nn.Linear(fan_ins[g], n_out)` would be (uniform
+    in +-1/sqrt(fan_in)), and its weights for the padded inputs beyond fan_ins[g] are zero."""
+
+    def __init__(self, fan_ins: Sequence[int], n_in: int, n_out: int) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(len(fan_ins), n_in, n_out))
+        self.bias = nn.Parameter(torch.empty(len(fan_ins), 1, n_out))
+        with torch.no_grad():
+            self.weight.zero_()
+            for g, fan_in in enumerate(fan_ins):
+                bound = 1.0 / math.sqrt(fan_in)
+                self.weight[g, :fan_in].uniform_(-bound, bound)
+                self.bias[g].uniform_(-bound, bound)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+def group_mlp(fan_ins: Sequence[int], n_in: int, n_out: int, hidden: int) -> nn.Sequential:
+    """`mlp` for each member of a group, as stacked weights."""
+    g = len(fan_ins)
+    return nn.Sequential(GroupLinear(fan_ins, n_in, hidden), nn.ReLU(),
+                         GroupLinear([hidden] * g, hidden, hidden), nn.ReLU(),
+                         GroupLinear([hidden] * g, hidden, n_out))
+
+
+class GroupQ(nn.Module):
+    """Q(s, a) for each member: `mlp` over the concatenated (s, a), with the first layer split
+    into its observation and action parts, so that the policy's gradient through Q (which needs
+    dQ/da only) does not compute a product over the wide observation."""
+
+    def __init__(self, obs_dims: Sequence[int], n_obs: int, n_a: int, hidden: int) -> None:
+        super().__init__()
+        fan_ins = [d + n_a for d in obs_dims]
+        self.obs_in = GroupLinear(fan_ins, n_obs, hidden)
+        self.action_in = nn.Parameter(torch.empty(len(obs_dims), n_a, hidden))
+        with torch.no_grad():
+            for g, fan_in in enumerate(fan_ins):
+                bound = 1.0 / math.sqrt(fan_in)
+                self.action_in[g].uniform_(-bound, bound)
+        self.rest = nn.Sequential(nn.ReLU(), *group_mlp([hidden] * len(obs_dims), hidden, 1,
+                                                        hidden)[2:])
+
+    def forward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """(G, B) values."""
+        return self.rest(self.obs_in(obs) + torch.bmm(actions, self.action_in)).squeeze(-1)
+
+
+class GroupActor(nn.Module):
+    """`Actor` for each member, as stacked weights."""
+
+    def __init__(self, obs_dims: Sequence[int], n_obs: int, action_low: np.ndarray,
+                 action_high: np.ndarray, hidden: int) -> None:
+        super().__init__()
+        n_a = action_low.shape[-1]
+        self.body = group_mlp(obs_dims, n_obs, 2 * n_a, hidden)
+        low = torch.tensor(action_low, dtype=torch.float32)[:, None, :]
+        high = torch.tensor(action_high, dtype=torch.float32)[:, None, :]
+        self.register_buffer("scale", (high - low) / 2)
+        self.register_buffer("bias", (high + low) / 2)
+
+    def forward(self, obs: torch.Tensor, noise: torch.Tensor | None = None
+                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """As `Actor.forward`, for (G, B, n_obs) observations; `noise` (G, B, n_a) are the
+        standard normal draws of the sampled actions (fresh ones when None)."""
+        mean, log_std = self.body(obs).float().chunk(2, dim=-1)
+        std = log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp()
+        if noise is None:
+            noise = torch.randn_like(mean)
+        u = mean + std * noise
+        y = torch.tanh(u)
+        log_prob = -0.5 * noise.pow(2) - torch.log(std) - 0.5 * math.log(2 * math.pi)
+        log_pi = (log_prob - torch.log(self.scale * (1 - y.pow(2)) + 1e-6)).sum(-1)
+        return y * self.scale + self.bias, log_pi, torch.tanh(mean) * self.scale + self.bias
+
+    def member(self, g: int, obs_dim: int) -> Actor:
+        """Member g as a plain `Actor` (what policy files hold)."""
+        low, high = (self.bias[g, 0] - self.scale[g, 0]), (self.bias[g, 0] + self.scale[g, 0])
+        hidden = self.body[0].weight.shape[-1]
+        actor = Actor(obs_dim, low.numpy(), high.numpy(), hidden)
+        with torch.no_grad():
+            for layer, plain in zip(self.body[::2], actor.body[::2]):
+                plain.weight.copy_(layer.weight[g, :plain.in_features].T)
+                plain.bias.copy_(layer.bias[g, 0])
+        return actor
+
+    @torch.no_grad()
+    def act(self, g: int, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Member g's sampled and mean actions for (B, obs_dim) observations, without padding."""
+        x = obs
+        for i, layer in enumerate(self.body[::2]):
+            x = torch.addmm(layer.bias[g, 0], x, layer.weight[g, :x.shape[-1]])
+            if i < 2:
+                x = torch.relu(x)
+        mean, log_std = x.chunk(2, dim=-1)
+        u = mean + log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp() * torch.randn_like(mean)
+        scale, bias = self.scale[g], self.bias[g]
+        return torch.tanh(u) * scale + bias, torch.tanh(mean) * scale + bias
+
+
 class SAC:
-    def __init__(self, obs_dim: int, action_low: np.ndarray, action_high: np.ndarray,
-                 cfg: SACConfig | None = None, seed: int = 0) -> None:
+    """A group of SAC agents trained together; `obs_dims` gives each member's input width (an
+    int: one agent). `action_low`/`action_high` are (n_a,) for every member or (G, n_a).
+
+    `cfg.precision` bfloat16 runs the updates' matrix products in bfloat16 (torch.autocast;
+    weights, losses and optimizer stay float32), which CPUs with AMX or AVX-512 BF16 do several
+    times faster; `act` always runs in float32."""
+
+    def __init__(self, obs_dims: int | Sequence[int], action_low: np.ndarray,
+                 action_high: np.ndarray, cfg: SACConfig | None = None, seed: int = 0) -> None:
         self.cfg = cfg = cfg or SACConfig()
+        self.bfloat16 = resolved_precision(cfg.precision) == "bfloat16"
         torch.manual_seed(seed)
-        n_a = len(action_low)
-        self.actor = Actor(obs_dim, np.asarray(action_low), np.asarray(action_high), cfg.hidden)
-        self.vf = mlp(obs_dim, 1, cfg.hidden)
-        self.vf_target = mlp(obs_dim, 1, cfg.hidden)
+        self.obs_dims = [obs_dims] if isinstance(obs_dims, int) else [int(d) for d in obs_dims]
+        members, n_obs = len(self.obs_dims), max(self.obs_dims)
+        low = np.broadcast_to(np.asarray(action_low, dtype=np.float32), (members, np.shape(
+            action_low)[-1]))
+        high = np.broadcast_to(np.asarray(action_high, dtype=np.float32), low.shape)
+        n_a = low.shape[-1]
+        self.n_obs, self.n_a = n_obs, n_a
+        self.actor = GroupActor(self.obs_dims, n_obs, low, high, cfg.hidden)
+        self.vf = group_mlp(self.obs_dims, n_obs, 1, cfg.hidden)
+        self.vf_target = group_mlp(self.obs_dims, n_obs, 1, cfg.hidden)
         self.vf_target.load_state_dict(self.vf.state_dict())
-        self.qfs = nn.ModuleList(mlp(obs_dim + n_a, 1, cfg.hidden)
+        self.qfs = nn.ModuleList(GroupQ(self.obs_dims, n_obs, n_a, cfg.hidden)
                                  for _ in range(2 if cfg.twin_q else 1))
         self.target_entropy = -float(n_a)  # Haarnoja et al. 2018b: -dim(A)
-        self.log_alpha = torch.tensor(np.log(cfg.alpha), dtype=torch.float32,
-                                      requires_grad=bool(cfg.autotune))
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr)
-        self.vf_opt = torch.optim.Adam(self.vf.parameters(), lr=cfg.lr)
-        self.qf_opt = torch.optim.Adam(self.qfs.parameters(), lr=cfg.lr)
+        self.log_alpha = torch.full((members,), float(np.log(cfg.alpha)), dtype=torch.float32,
+                                    requires_grad=bool(cfg.autotune))
+        # fused: one pass over each parameter per step; the elementwise Adam of the unfused
+        # kinds cost more than the updates' matrix products (measured with torch.profiler)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr, fused=True)
+        self.vf_opt = torch.optim.Adam(self.vf.parameters(), lr=cfg.lr, fused=True)
+        self.qf_opt = torch.optim.Adam(self.qfs.parameters(), lr=cfg.lr, fused=True)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.lr)
         self.updates = 0
 
     @property
     def alpha(self) -> torch.Tensor:
+        """(G,) temperatures."""
         return self.log_alpha.exp().detach()
 
     def _q(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        x = torch.cat([obs, actions], dim=-1)
-        return torch.stack([qf(x).squeeze(-1) for qf in self.qfs]).min(dim=0).values
+        return torch.stack([qf(obs, actions) for qf in self.qfs]).min(dim=0).values
 
     @torch.no_grad()
-    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """Actions for a batch of observations: one forward pass for all."""
-        a, _, mean = self.actor(torch.as_tensor(obs, dtype=torch.float32))
+    def act(self, obs: np.ndarray, deterministic: bool = False, member: int = 0) -> np.ndarray:
+        """One member's actions for a batch of (unpadded) observations: one forward pass."""
+        a, mean = self.actor.act(member, torch.as_tensor(obs, dtype=torch.float32))
         return (mean if deterministic else a).numpy()
 
+    def export_actor(self, member: int = 0) -> Actor:
+        return self.actor.member(member, self.obs_dims[member])
+
+    def stack(self, batches: Sequence[Batch]) -> tuple[torch.Tensor, ...]:
+        """(G, B, ...) tensors of one batch per member, observations padded with zeros."""
+        if len(batches) != len(self.obs_dims):
+            raise ValueError(f"{len(batches)} batches for a group of {len(self.obs_dims)}")
+        g, b = len(batches), batches[0].rewards.shape[0]
+        obs, next_obs = np.zeros((2, g, b, self.n_obs), dtype=np.float32)
+        for i, (batch, d) in enumerate(zip(batches, self.obs_dims)):
+            obs[i, :, :d], next_obs[i, :, :d] = batch.obs, batch.next_obs
+        actions, rewards, dones = (torch.from_numpy(np.stack([getattr(x, name) for x in batches]))
+                                   for name in ("actions", "rewards", "dones"))
+        return torch.from_numpy(obs), actions, rewards, dones, torch.from_numpy(next_obs)
+
     def update(self, batch: Batch) -> dict[str, float]:
+        """One update of a one-member group."""
+        return {k: float(v[0]) for k, v in self.update_group([batch]).items()}
+
+    def update_group(self, batches: Sequence[Batch],
+                     noise: torch.Tensor | None = None) -> dict[str, np.ndarray]:
+        """One gradient update of every member, from one batch each; the (G,) losses.
+        `noise`: the policy's standard normal draws (G, B, n_a), fresh when None."""
         cfg = self.cfg
-        obs, actions = torch.as_tensor(batch.obs), torch.as_tensor(batch.actions)
-        rewards, dones = torch.as_tensor(batch.rewards), torch.as_tensor(batch.dones)
-        next_obs = torch.as_tensor(batch.next_obs)
-        alpha = self.alpha
+        obs, actions, rewards, dones, next_obs = self.stack(batches)
+        if self.bfloat16:  # once here, not again in every product that reads them
+            obs, next_obs = obs.bfloat16(), next_obs.bfloat16()
+        alpha = self.alpha[:, None]
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
+            with torch.no_grad():
+                v_next = self.vf_target(next_obs).squeeze(-1).float()
+            qf_loss = sum(q_loss(qf(obs, actions).float(), rewards, dones, v_next, cfg.gamma)
+                          for qf in self.qfs)
+            self.qf_opt.zero_grad()
+            qf_loss.sum().backward()  # a sum over members: each member's own gradient
+            self.qf_opt.step()
 
-        with torch.no_grad():
-            v_next = self.vf_target(next_obs).squeeze(-1)
-        x = torch.cat([obs, actions], dim=-1)
-        qf_loss = sum(q_loss(qf(x).squeeze(-1), rewards, dones, v_next, cfg.gamma)
-                      for qf in self.qfs)
-        self.qf_opt.zero_grad()
-        qf_loss.backward()
-        self.qf_opt.step()
+            new_actions, log_pi, _ = self.actor(obs, noise)
+            for p in self.qfs.parameters():  # J_V and J_pi do not train Q
+                p.requires_grad_(False)
+            q_new = self._q(obs, new_actions).float()
+            for p in self.qfs.parameters():
+                p.requires_grad_(True)
+            vf_loss = value_loss(self.vf(obs).squeeze(-1).float(), q_new, log_pi, alpha)
+            self.vf_opt.zero_grad()
+            vf_loss.sum().backward()
+            self.vf_opt.step()
 
-        new_actions, log_pi, _ = self.actor(obs)
-        q_new = self._q(obs, new_actions)
-        vf_loss = value_loss(self.vf(obs).squeeze(-1), q_new, log_pi, alpha)
-        self.vf_opt.zero_grad()
-        vf_loss.backward()
-        self.vf_opt.step()
+            actor_loss = policy_loss(log_pi, q_new, alpha)
+            self.actor_opt.zero_grad()
+            actor_loss.sum().backward()
+            self.actor_opt.step()
 
-        actor_loss = policy_loss(log_pi, q_new, alpha)
-        self.actor_opt.zero_grad()
-        actor_loss.backward()
-        self.actor_opt.step()
-
-        logs = {"train/qf_loss": qf_loss.item(), "train/vf_loss": vf_loss.item(),
-                "train/actor_loss": actor_loss.item(), "train/alpha": alpha.item()}
+        logs = {"train/qf_loss": qf_loss, "train/vf_loss": vf_loss,
+                "train/actor_loss": actor_loss, "train/alpha": alpha[:, 0]}
         if cfg.autotune:
-            a_loss = alpha_loss(self.log_alpha, log_pi, self.target_entropy)
+            a_loss = alpha_loss(self.log_alpha[:, None], log_pi, self.target_entropy)
             self.alpha_opt.zero_grad()
-            a_loss.backward()
+            a_loss.sum().backward()
             self.alpha_opt.step()
-            logs["train/alpha_loss"] = a_loss.item()
+            logs["train/alpha_loss"] = a_loss
         soft_update(self.vf_target, self.vf, cfg.tau)
         self.updates += 1
-        return logs
+        return {k: v.detach().numpy() for k, v in logs.items()}
 
     # -- checkpoints: tensors and plain data only (loaded with weights_only=True) ------------
     def state(self) -> dict:
-        return {"actor": self.actor.state_dict(), "vf": self.vf.state_dict(),
-                "vf_target": self.vf_target.state_dict(), "qfs": self.qfs.state_dict(),
-                "log_alpha": self.log_alpha.detach().clone(),
+        return {"obs_dims": list(self.obs_dims), "actor": self.actor.state_dict(),
+                "vf": self.vf.state_dict(), "vf_target": self.vf_target.state_dict(),
+                "qfs": self.qfs.state_dict(), "log_alpha": self.log_alpha.detach().clone(),
                 "actor_opt": self.actor_opt.state_dict(), "vf_opt": self.vf_opt.state_dict(),
                 "qf_opt": self.qf_opt.state_dict(), "alpha_opt": self.alpha_opt.state_dict(),
                 "updates": self.updates}
 
     def load_state(self, state: dict) -> None:
+        if list(state["obs_dims"]) != self.obs_dims:
+            raise ValueError(f"networks for inputs {list(state['obs_dims'])}, expected "
+                             f"{self.obs_dims}")
         for name in ("actor", "vf", "vf_target", "qfs"):
             getattr(self, name).load_state_dict(state[name])
         with torch.no_grad():

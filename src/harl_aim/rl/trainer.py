@@ -1,14 +1,22 @@
 """The trainer of the learned methods (HARL's four SAC agents at two time scales, and the
 single-level SAC baseline): SUMO episodes, one replay memory per agent filled from every CAV it
-controls, random actions until the start time of learning, updates after every lower decision
-step, and an atomic checkpoint after every epoch.
+controls, random actions until the start time of learning, `updates_per_step` updates of every
+agent per lower decision step, and an atomic checkpoint after every epoch.
 
-One epoch is one episode: a fresh Poisson demand (seed * 1000 + epoch), `warmup` seconds
-without control, then `episode_length` seconds in which every CAV in the control zone or the
-junction is driven by the agents, through the method's decision process and the same rollout
-driver that evaluation and the PettingZoo environment use. The episode's traffic is measured
-by the evaluation's own Recorder and summary, so the logged C, t_cross, std_t and F mean what
-they mean in a table.
+One epoch is one episode per simulation worker: a fresh Poisson demand (seed * 1000 + the
+episode's number), `warmup` seconds without control, then `episode_length` seconds in which
+every CAV in the control zone or the junction is driven by the agents, through the method's
+decision process and the same rollout driver that evaluation and the PettingZoo environment use.
+The episode's traffic is measured by the evaluation's own Recorder and summary, so the logged C,
+t_cross, std_t and F mean what they mean in a table.
+
+Where the episodes run (rl/collect.py): with `workers=0` in this process, one decision at a
+time, each followed by its updates (the reference: deterministic, and what the tests pin down);
+with `workers=N`, in N Ray workers, each on a core of its own, in chunks of `CHUNK_DECISIONS`
+decisions. The trainer then learns from one round of chunks while the workers simulate the next
+with the weights of the round before (at most two chunks old), and still makes exactly
+`updates_per_step` updates per decision, so the learning is the same kind; only the actions
+lag the weights a little.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ import csv
 import dataclasses
 import io
 import math
+import os
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -27,56 +36,18 @@ import torch
 
 from harl_aim.errors import UsageError
 from harl_aim.io import atomic_write_text
-from harl_aim.metrics import Recorder, summarize
 from harl_aim.rl import checkpoint
 from harl_aim.rl.buffers import ReplayBuffer
+from harl_aim.rl.collect import Chunk, Collector
 from harl_aim.rl.config import SACConfig, TrainConfig
 from harl_aim.rl.hierarchy import LOWER_DT
-from harl_aim.rl.process import DecisionConfig, DecisionProcess, Outcome, RoleBatch, learned_method
-from harl_aim.rl.rollout import Rollout, run_episode
+from harl_aim.rl.process import learned_method
 from harl_aim.rl.sac import SAC
-from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
+from harl_aim.scenario import ScenarioConfig
 
-
-class Transitions:
-    """Pairs one agent's decisions for each CAV with their rewards and the CAV's next state.
-
-    A decision waits for its outcome; an outcome that ends the agent's task (done) makes a
-    transition at once, with no next state needed; any other waits for the next decision for
-    the same CAV, whose state is the next state. An outcome cut by the end of the episode
-    (truncated, not done) is dropped rather than bootstrapped: it is one per CAV and episode.
-    """
-
-    def __init__(self) -> None:
-        self._decision: dict[int, tuple[np.ndarray, float]] = {}
-        self._awaiting: dict[int, tuple[np.ndarray, float, float]] = {}
-        self.ready: list[tuple[np.ndarray, float, float, np.ndarray, float]] = []
-
-    def decided(self, vehicles: np.ndarray, obs: np.ndarray, actions: np.ndarray) -> None:
-        for j, k in enumerate(vehicles.tolist()):
-            waiting = self._awaiting.pop(k, None)
-            if waiting is not None:
-                self.ready.append((*waiting, obs[j], 0.0))
-            self._decision[k] = (obs[j], float(actions[j]))
-
-    def feedback(self, outcome: Outcome) -> None:
-        for k, r, done in zip(outcome.vehicles.tolist(), outcome.reward.tolist(),
-                              outcome.done.tolist()):
-            obs, a = self._decision.pop(k)
-            if done:
-                self.ready.append((obs, a, r, obs, 1.0))
-            elif not outcome.truncated:
-                self._awaiting[k] = (obs, a, r)
-
-    def drain_into(self, memory: ReplayBuffer) -> int:
-        n = len(self.ready)
-        if n:
-            obs, a, r, nxt, d = zip(*self.ready)
-            memory.add(np.stack(obs), np.array(a, dtype=np.float32)[:, None],
-                       np.array(r, dtype=np.float32), np.stack(nxt),
-                       np.array(d, dtype=np.float32))
-            self.ready.clear()
-        return n
+CHUNK_DECISIONS = 10
+"""Decisions a worker simulates per round (5 s): long enough that a round's Ray calls and its
+weights (a few MB) cost little beside its updates, short enough that actions lag little."""
 
 
 LOG_FIELDS = ["epoch", "sim_time_s", "wall_s", "decisions", "sim/collisions_per_h",
@@ -93,31 +64,38 @@ def log_fields(method: str) -> list[str]:
 
 class Trainer:
     def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig,
-                 sac_cfg: SACConfig, out: Path) -> None:
+                 sac_cfg: SACConfig, out: Path, workers: int = 0,
+                 address: str | None = None) -> None:
         self.cfg, self.scenario_cfg, self.sac_cfg, self.out = cfg, scenario_cfg, sac_cfg, out
+        self.workers, self.address = workers, address
+        if workers and not address:  # the learner takes the cores the local workers leave
+            torch.set_num_threads(max(1, (os.cpu_count() or 1) - workers))
         self.process_class = learned_method(cfg.method)
         self.agents_of = self.process_class.agents
-        self.decision = DecisionConfig(control_zone=cfg.control_zone)
-        self.scenario = self._scenario(1)
-        process = self._process(self.scenario)
+        self.local = Collector(cfg, scenario_cfg, None, folder=out)
+        self.scenario = self.local.scenario_of(1)
+        process = self.local.process(self.scenario)
         self.obs_dims = process.obs_dims()
-        self.agents = {}
-        self.memories = {}
-        for a in self.agents_of:
-            low, high = process.action_bounds(a)
-            self.agents[a] = SAC(self.obs_dims[a], np.array([low]), np.array([high]), sac_cfg,
-                                 seed=cfg.seed * 10 + a)
-            # float16: the observations lie in [-1, 1]; 500,000 float32 pairs of 1,600 inputs
-            # would take 6.5 GB per agent
-            self.memories[a] = ReplayBuffer(sac_cfg.buffer_size, self.obs_dims[a], 1,
-                                            seed=cfg.seed * 10 + a, obs_dtype=np.float16)
-        self.rng = np.random.default_rng(cfg.seed)
+        # the agents' networks as one group (rl/sac.py): member i is agent agents_of[i]
+        self.member = {a: i for i, a in enumerate(self.agents_of)}
+        bounds = np.array([process.action_bounds(a) for a in self.agents_of], dtype=np.float32)
+        self.learner = SAC([self.obs_dims[a] for a in self.agents_of], bounds[:, :1],
+                           bounds[:, 1:], sac_cfg, seed=cfg.seed * 10)
+        self.local.actor = self.learner.actor
+        # float16: the observations lie in [-1, 1]; 500,000 float32 pairs of 1,600 inputs
+        # would take 6.5 GB per agent
+        self.memories = {a: ReplayBuffer(sac_cfg.buffer_size, self.obs_dims[a], 1,
+                                         seed=cfg.seed * 10 + a, obs_dtype=np.float16)
+                         for a in self.agents_of}
+        self.pool: list[Any] = []
+        """The Ray workers' collectors, started at the first epoch that needs them."""
         self.epoch = 0
         self.decisions = 0
         self.history: list[dict[str, float]] = []
         self.best: dict[str, float] | None = None
         self.seconds: dict[str, float] = defaultdict(float)
-        """Wall time by part (sumo, observe, inference, update, other) [s]."""
+        """Wall time by part (sumo, observe, inference, update, and with workers `wait`: the
+        learner idle for their chunks) [s]; the workers' parts run beside the learner's."""
 
     # -- the configuration a checkpoint must match -------------------------------------------
     def settings(self) -> dict[str, Any]:
@@ -126,109 +104,130 @@ class Trainer:
         return {"train": train, "scenario": dataclasses.asdict(self.scenario_cfg),
                 "sac": dataclasses.asdict(self.sac_cfg)}
 
-    def _scenario(self, epoch: int) -> Scenario:
-        end = self.cfg.warmup + self.cfg.episode_length
-        return build_scenario(self.scenario_cfg, self.out / "scenario", end_time=end + 1.0,
-                              seed=self.cfg.seed * 1000 + epoch)
-
-    def _process(self, scenario: Scenario) -> DecisionProcess:
-        return self.process_class(scenario, self.decision,
-                                  end_time=self.cfg.warmup + self.cfg.episode_length)
+    def updates(self) -> int:
+        """Gradient updates so far, of all agents together."""
+        return self.learner.updates * len(self.agents_of)
 
     # -- one epoch ------------------------------------------------------------------------------
-    def _act(self, process: DecisionProcess, batch: RoleBatch) -> np.ndarray:
-        started = time.perf_counter()
-        if self.decisions * LOWER_DT < self.cfg.learning_starts:  # random before learning
-            low, high = process.action_bounds(batch.agent)
-            a = self.rng.uniform(low, high, len(batch.obs))
-        elif len(batch.obs):
-            a = self.agents[batch.agent].act(batch.obs).reshape(-1)
-        else:
-            a = np.zeros(0)
-        self.seconds["inference"] += time.perf_counter() - started
-        return a
+    def _exploring(self) -> bool:
+        """Random actions: the start time of learning is not reached."""
+        return self.decisions * LOWER_DT < self.cfg.learning_starts
 
-    def _learn(self, sums: dict[str, float], counts: dict[str, int]) -> None:
-        if self.decisions * LOWER_DT < self.cfg.learning_starts:
-            return
+    def _absorb(self, chunk: Chunk, stats: dict[str, Any]) -> None:
+        for a, rows in chunk.transitions.items():
+            self.memories[a].add(*rows)
+            stats["added"][a] += len(rows[2])
+        for a, returns in chunk.returns.items():
+            stats["returns"][a].append(returns)
+        for part, seconds in chunk.seconds.items():
+            self.seconds[part] += seconds
+        if chunk.summary is not None:
+            stats["summaries"].append(chunk.summary)
+
+    def _learn(self, decisions: int, stats: dict[str, Any]) -> None:
+        """The updates owed for `decisions` more decisions: `updates_per_step` each, once the
+        start time of learning is past and every memory holds a batch."""
+        before = self.decisions
+        self.decisions += decisions
+        size = self.sac_cfg.batch_size
+        due = sum(1 for d in range(before + 1, self.decisions + 1)
+                  if d * LOWER_DT >= self.cfg.learning_starts)
+        if not due or any(len(memory) < size for memory in self.memories.values()):
+            return  # the agents learn together, once every memory holds a batch
         started = time.perf_counter()
-        for a in self.agents_of:
-            memory = self.memories[a]
-            if len(memory) < self.sac_cfg.batch_size:
-                continue
-            for _ in range(self.cfg.updates_per_step):
-                for name, value in self.agents[a].update(
-                        memory.sample(self.sac_cfg.batch_size)).items():
+        sums, counts = stats["sums"], stats["counts"]
+        for _ in range(due * self.cfg.updates_per_step):
+            logs = self.learner.update_group([self.memories[a].sample(size)
+                                              for a in self.agents_of])
+            for name, values in logs.items():
+                for a, value in zip(self.agents_of, values.tolist()):
                     key = f"train/agent{a}/{name.removeprefix('train/')}"
                     sums[key] += value
                     counts[key] += 1
         self.seconds["update"] += time.perf_counter() - started
+
+    def _epoch_here(self, epoch: int, stats: dict[str, Any], progress: Any) -> None:
+        self.local.start(epoch)
+        try:
+            while True:
+                chunk = self.local.collect(1, self._exploring())
+                self._absorb(chunk, stats)
+                self._learn(chunk.decisions, stats)
+                _show(progress, chunk)
+                if chunk.summary is not None:
+                    return
+        finally:
+            self.local.close()
+
+    def _epoch_on_workers(self, epoch: int, stats: dict[str, Any], progress: Any) -> None:
+        import ray
+
+        if not self.pool:
+            self.pool = start_pool(self, self.workers, self.address)
+        n = len(self.pool)
+        ray.get([w.start.remote((epoch - 1) * n + i + 1) for i, w in enumerate(self.pool)])
+        live = list(self.pool)
+        refs = self._submit(ray, live)
+        while refs:
+            waited = time.perf_counter()
+            chunks = ray.get(refs)  # in the workers' order: the same rounds every time
+            self.seconds["wait"] += time.perf_counter() - waited
+            for chunk in chunks:
+                self._absorb(chunk, stats)
+            live = [w for w, chunk in zip(live, chunks) if chunk.summary is None]
+            refs = self._submit(ray, live)  # the next round runs while this one is learned
+            self._learn(sum(chunk.decisions for chunk in chunks), stats)
+            _show(progress, chunks[0], sum(chunk.decisions for chunk in chunks) / n)
+
+    def _submit(self, ray: Any, workers: list[Any]) -> list[Any]:
+        if not workers:
+            return []
+        weights = ray.put({k: v.detach().clone() for k, v in
+                           self.learner.actor.state_dict().items()})
+        explore = self._exploring()
+        return [w.collect_with.remote(weights, CHUNK_DECISIONS, explore) for w in workers]
 
     def run_epoch(self, progress: Any = None) -> dict[str, float]:
         """Train one epoch and return its log row."""
         cfg = self.cfg
         epoch = self.epoch + 1
         started = time.perf_counter()
-        scenario = self.scenario if epoch == 1 else self._scenario(epoch)
-        end = cfg.warmup + cfg.episode_length
-        process = self._process(scenario)
-        rec = Recorder(len(scenario.demand), scenario.net.path_lengths, scenario.step_length)
-        rollout = Rollout(process, start=cfg.warmup, recorder=rec)
-        pairs = {a: Transitions() for a in self.agents_of}
-        running = {a: np.zeros(len(scenario.demand)) for a in self.agents_of}
-        returns: dict[int, list[np.ndarray]] = {a: [] for a in self.agents_of}
-        added = dict.fromkeys(self.agents_of, 0)
-        sums: dict[str, float] = defaultdict(float)
-        counts: dict[str, int] = defaultdict(int)
-        updates_before = sum(ag.updates for ag in self.agents.values())
-
-        def act(batch: RoleBatch) -> np.ndarray:
-            actions = self._act(process, batch)
-            pairs[batch.agent].decided(batch.vehicles, batch.obs, actions)
-            return actions
-
-        def learn_from(outcomes: dict[int, Outcome]) -> None:
-            self.decisions += 1
-            for a, o in outcomes.items():
-                pairs[a].feedback(o)
-                running[a][o.vehicles] += o.reward
-                finished = o.vehicles[o.done]
-                returns[a].append(running[a][finished])
-                running[a][finished] = 0.0
-                added[a] += pairs[a].drain_into(self.memories[a])
-            self._learn(sums, counts)
-            if progress is not None:
-                done = np.concatenate(returns[self.agents_of[0]])
-                progress.update(1)
-                progress.set_postfix_str(
-                    f"t={process.time:.0f}s C={len(rec.collisions)} "
-                    f"r={np.mean(done) if len(done) else float('nan'):.1f}", refresh=False)
-
-        run_episode(rollout, act, learn_from)
-        for part, seconds in rollout.seconds.items():
-            self.seconds[part] += seconds
-        summary = summarize(rec, cfg.warmup, end)
+        stats: dict[str, Any] = {"sums": defaultdict(float), "counts": defaultdict(int),
+                                 "added": dict.fromkeys(self.agents_of, 0),
+                                 "returns": {a: [] for a in self.agents_of}, "summaries": []}
+        updates_before = self.updates()
+        if self.workers:
+            self._epoch_on_workers(epoch, stats, progress)
+        else:
+            self._epoch_here(epoch, stats, progress)
         wall = time.perf_counter() - started
-        updates = sum(ag.updates for ag in self.agents.values()) - updates_before
+        episodes = stats["summaries"]
         row: dict[str, float] = {
-            "epoch": epoch, "sim_time_s": epoch * cfg.episode_length, "wall_s": wall,
-            "decisions": self.decisions, "sim/collisions_per_h": summary.collisions_per_hour,
-            "sim/t_cross_s": summary.t_cross_mean, "sim/std_t_s": summary.t_cross_std,
-            "sim/fuel_ml": summary.fuel_ml_per_vehicle,
-            "sim/throughput_veh_h": summary.throughput_veh_per_hour,
-            "sim/cavs": int((~scenario.demand.is_hv).sum()),
-            "time/sim_s_per_wall_s": (cfg.episode_length + cfg.warmup) / wall,
-            "time/updates_per_s": updates / wall}
+            "epoch": epoch, "sim_time_s": self.decisions * LOWER_DT, "wall_s": wall,
+            "decisions": self.decisions,
+            **{k: _finite_mean([e[k] for e in episodes]) for k in episodes[0]},
+            "time/sim_s_per_wall_s": len(episodes) * (cfg.episode_length + cfg.warmup) / wall,
+            "time/updates_per_s": (self.updates() - updates_before) / wall}
+        sums, counts = stats["sums"], stats["counts"]
         for a in self.agents_of:
-            done = np.concatenate(returns[a]) if returns[a] else np.zeros(0)
+            returns = stats["returns"][a]
+            done = np.concatenate(returns) if returns else np.zeros(0)
             row[f"train/agent{a}/episode_reward"] = float(np.mean(done)) if len(done) else math.nan
-            row[f"train/agent{a}/transitions"] = added[a]
+            row[f"train/agent{a}/transitions"] = stats["added"][a]
             for name in AGENT_LOG[2:]:
                 key = f"train/agent{a}/{name}"
                 row[key] = sums[key] / counts[key] if counts[key] else math.nan
         self.epoch = epoch
         self.history.append(row)
         return row
+
+    def close(self) -> None:
+        """Stop the workers (and the local Ray cluster they run on)."""
+        if self.pool:
+            import ray
+
+            self.pool = []
+            ray.shutdown()
 
     # -- checkpoints ----------------------------------------------------------------------------
     def is_better(self, row: dict[str, float]) -> bool:
@@ -244,17 +243,18 @@ class Trainer:
         return False
 
     def policy(self, info: dict[str, Any]) -> dict[str, Any]:
-        return checkpoint.policy_data(self._process(self.scenario),
-                                      {a: ag.actor for a, ag in self.agents.items()},
+        return checkpoint.policy_data(self.local.process(self.scenario),
+                                      {a: self.learner.export_actor(i)
+                                       for a, i in self.member.items()},
                                       self.sac_cfg.hidden, {**self.settings(), **info})
 
     def state(self) -> dict[str, Any]:
         return {**self.policy({"epoch": self.epoch}), "settings": self.settings(),
                 "epoch": self.epoch, "decisions": self.decisions, "history": self.history,
                 "best": self.best, "seconds": dict(self.seconds),
-                "agents": {str(a): ag.state() for a, ag in self.agents.items()},
+                "learner": self.learner.state(),
                 "memories": {str(a): m.state() for a, m in self.memories.items()},
-                "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state()}
+                "torch_rng": torch.get_rng_state()}
 
     def load_state(self, data: dict[str, Any], source: Path) -> None:
         if data.get("settings") != self.settings():
@@ -264,10 +264,9 @@ class Trainer:
             raise UsageError(f"checkpoint {source} was trained with other settings "
                              f"({', '.join(diff) or 'unknown'}); resume with the same flags")
         try:
+            self.learner.load_state(data["learner"])
             for a in self.agents_of:
-                self.agents[a].load_state(data["agents"][str(a)])
                 self.memories[a].load_state(data["memories"][str(a)])
-            self.rng.bit_generator.state = data["rng"]
             torch.set_rng_state(data["torch_rng"])
         except (KeyError, RuntimeError, ValueError, TypeError) as exc:
             raise UsageError(f"checkpoint {source} is incomplete or incompatible "
@@ -275,6 +274,46 @@ class Trainer:
         self.epoch, self.decisions = int(data["epoch"]), int(data["decisions"])
         self.history, self.best = list(data["history"]), data["best"]
         self.seconds = defaultdict(float, data["seconds"])
+
+
+def _show(progress: Any, chunk: Chunk, decisions: float | None = None) -> None:
+    """The progress bar: the decisions of one episode (the first worker's), its time and
+    collisions so far."""
+    if progress is not None:
+        progress.update(chunk.decisions if decisions is None else decisions)
+        progress.set_postfix_str(f"t={chunk.time:.0f}s C={chunk.collisions}", refresh=False)
+
+
+def _finite_mean(values: list[float]) -> float:
+    """The mean over workers' episodes of a figure, NaN where none has it (no t_cross)."""
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.mean(finite)) if finite else math.nan
+
+
+def start_pool(trainer: Trainer, workers: int, address: str | None) -> list[Any]:
+    """`workers` Ray actors, each a `Collector` on a CPU of its own, on a local cluster or the
+    one at `address`."""
+    from harl_aim.cluster import init_ray
+
+    ray = init_ray(workers, address)
+    remote = ray.remote(num_cpus=1, max_restarts=0)(RemoteCollector)
+    return [remote.remote(trainer.cfg, trainer.scenario_cfg, trainer.learner.actor)
+            for _ in range(workers)]
+
+
+class RemoteCollector(Collector):
+    """A `Collector` in a Ray worker: its own scratch folder and its own copy of the actors."""
+
+    def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig, actor: Any) -> None:
+        # one thread: SUMO and the small forward passes gain nothing from more, and a second
+        # busy-waiting OpenMP thread would slow the learner on the next core
+        torch.set_num_threads(1)
+        super().__init__(cfg, scenario_cfg, actor)
+
+    def collect_with(self, weights: dict[str, torch.Tensor], decisions: int,
+                     explore: bool) -> Chunk:
+        self.set_weights(weights)
+        return self.collect(decisions, explore)
 
 
 def _or_inf(x: float) -> float:
@@ -290,10 +329,12 @@ def history_csv(method: str, history: list[dict[str, float]]) -> str:
 
 
 def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, out: Path, *,
-          resume: bool = False, progress: bool = True) -> Trainer:
+          resume: bool = False, progress: bool = True, workers: int = 0,
+          address: str | None = None) -> Trainer:
     """Train to `cfg.epochs` epochs, writing after every epoch: checkpoints/last.pt (all state,
     for --resume), best.pt (the best epoch's policy), policy.pt (the last epoch's policy),
-    train.csv and TensorBoard events under tb/."""
+    train.csv and TensorBoard events under tb/. `workers`: simulation workers on Ray (0: the
+    episodes run in this process), on the cluster at `address` if given."""
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
@@ -304,7 +345,7 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
                          "or choose another --out")
     if resume and not last.exists():
         raise UsageError(f"--resume: no checkpoint at {last}")
-    trainer = Trainer(cfg, scenario_cfg, sac_cfg, out)
+    trainer = Trainer(cfg, scenario_cfg, sac_cfg, out, workers=workers, address=address)
     if resume:
         trainer.load_state(checkpoint.load(last, cfg.method), last)
     steps = round(cfg.episode_length / LOWER_DT)
@@ -331,6 +372,7 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
                       f"({row['wall_s']:.0f} s wall)", flush=True)
     finally:
         writer.close()
+        trainer.close()
     return trainer
 
 

@@ -1,0 +1,190 @@
+"""The simulation side of training: a `Collector` runs one episode at a time in chunks of
+decisions and hands back what its agents' memories need (transitions, returns, the episode's
+metrics at its end). The trainer owns the memories and the learner; it drives a collector in
+its own process (`--workers 0`), or several in Ray workers (`--workers N`), each on a core of
+its own, so that SUMO and the gradient updates run at the same time.
+
+A collector acts with the actors' weights it was last given (`set_weights`), sampled actions
+(uniform random ones while `explore` is set: the paper's random start), and pairs each agent's
+decisions for a CAV with their rewards and the CAV's next state (`Transitions`).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from harl_aim.metrics import Recorder, summarize
+from harl_aim.rl.config import TrainConfig
+from harl_aim.rl.process import DecisionConfig, DecisionProcess, Outcome, RoleBatch, learned_method
+from harl_aim.rl.rollout import Rollout
+from harl_aim.rl.sac import GroupActor
+from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
+
+
+class Transitions:
+    """Pairs one agent's decisions for each CAV with their rewards and the CAV's next state.
+
+    A decision waits for its outcome; an outcome that ends the agent's task (done) makes a
+    transition at once, with no next state needed; any other waits for the next decision for
+    the same CAV, whose state is the next state. An outcome cut by the end of the episode
+    (truncated, not done) is dropped rather than bootstrapped: it is one per CAV and episode.
+    """
+
+    def __init__(self) -> None:
+        self._decision: dict[int, tuple[np.ndarray, float]] = {}
+        self._awaiting: dict[int, tuple[np.ndarray, float, float]] = {}
+        self.ready: list[tuple[np.ndarray, float, float, np.ndarray, float]] = []
+
+    def decided(self, vehicles: np.ndarray, obs: np.ndarray, actions: np.ndarray) -> None:
+        for j, k in enumerate(vehicles.tolist()):
+            waiting = self._awaiting.pop(k, None)
+            if waiting is not None:
+                self.ready.append((*waiting, obs[j], 0.0))
+            self._decision[k] = (obs[j], float(actions[j]))
+
+    def feedback(self, outcome: Outcome) -> None:
+        for k, r, done in zip(outcome.vehicles.tolist(), outcome.reward.tolist(),
+                              outcome.done.tolist()):
+            obs, a = self._decision.pop(k)
+            if done:
+                self.ready.append((obs, a, r, obs, 1.0))
+            elif not outcome.truncated:
+                self._awaiting[k] = (obs, a, r)
+
+    def take(self) -> tuple[np.ndarray, ...] | None:
+        """The ready transitions as arrays (obs and next_obs in float16, as the memories keep
+        them), or None; they are handed out once."""
+        if not self.ready:
+            return None
+        obs, a, r, nxt, d = zip(*self.ready)
+        self.ready.clear()
+        return (np.stack(obs).astype(np.float16), np.array(a, dtype=np.float32)[:, None],
+                np.array(r, dtype=np.float32), np.stack(nxt).astype(np.float16),
+                np.array(d, dtype=np.float32))
+
+
+@dataclass
+class Chunk:
+    """What one call of `Collector.collect` gathered."""
+
+    decisions: int
+    transitions: dict[int, tuple[np.ndarray, ...]] = field(default_factory=dict)
+    """Per agent: (obs, actions, rewards, next_obs, dones) rows."""
+    returns: dict[int, np.ndarray] = field(default_factory=dict)
+    """Per agent: the returns of the CAVs whose task ended."""
+    time: float = 0.0
+    """Simulation time at the end [s]."""
+    collisions: int = 0
+    """Collisions so far in the episode."""
+    summary: dict[str, float] | None = None
+    """At the episode's end: its metrics, as the trainer's log names them."""
+    seconds: dict[str, float] = field(default_factory=dict)
+    """Wall time by part (sumo, observe, inference) [s]."""
+
+
+class Collector:
+    """Runs training episodes for one simulation worker. `actor` is the agents' group of
+    actors: the learner's own in its process (so it always acts with the latest weights), a
+    copy in a worker, which `set_weights` keeps up to date."""
+
+    def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig, actor: GroupActor,
+                 folder: Path | None = None) -> None:
+        self.cfg, self.scenario_cfg, self.actor = cfg, scenario_cfg, actor
+        self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="harl-collect-"))
+        self.process_class = learned_method(cfg.method)
+        self.agents = self.process_class.agents
+        self.decision = DecisionConfig(control_zone=cfg.control_zone)
+        self.scenario: Scenario | None = None
+        self.episode = 0
+        self.rollout: Rollout | None = None
+
+    def set_weights(self, state: dict[str, torch.Tensor]) -> None:
+        self.actor.load_state_dict(state)
+
+    def scenario_of(self, episode: int) -> Scenario:
+        """Episode `episode`'s scenario: its own Poisson demand, seed * 1000 + episode."""
+        if self.scenario is None or self.episode != episode:
+            end = self.cfg.warmup + self.cfg.episode_length
+            self.scenario = build_scenario(self.scenario_cfg, self.folder / "scenario",
+                                           end_time=end + 1.0,
+                                           seed=self.cfg.seed * 1000 + episode)
+            self.episode = episode
+        return self.scenario
+
+    def process(self, scenario: Scenario) -> DecisionProcess:
+        return self.process_class(scenario, self.decision,
+                                  end_time=self.cfg.warmup + self.cfg.episode_length)
+
+    def start(self, episode: int) -> None:
+        """Begin episode `episode` and run it without control up to the first decision."""
+        scenario = self.scenario_of(episode)
+        self._process = self.process(scenario)
+        self.recorder = Recorder(len(scenario.demand), scenario.net.path_lengths,
+                                 scenario.step_length)
+        self.rollout = Rollout(self._process, start=self.cfg.warmup, recorder=self.recorder)
+        self.pairs = {a: Transitions() for a in self.agents}
+        self.running = {a: np.zeros(len(scenario.demand)) for a in self.agents}
+        # the random actions of the start: a stream of their own per episode, so that a resumed
+        # training draws what an uninterrupted one would
+        self.rng = np.random.default_rng([self.cfg.seed, episode])
+        self.inference = 0.0
+        self.rollout.reset()
+    def _act(self, batch: RoleBatch, explore: bool) -> np.ndarray:
+        started = time.perf_counter()
+        if explore:
+            low, high = self._process.action_bounds(batch.agent)
+            actions = self.rng.uniform(low, high, len(batch.obs))
+        elif len(batch.obs):
+            sampled, _ = self.actor.act(self.agents.index(batch.agent),
+                                        torch.as_tensor(batch.obs, dtype=torch.float32))
+            actions = sampled.numpy().reshape(-1)
+        else:
+            actions = np.zeros(0)
+        self.pairs[batch.agent].decided(batch.vehicles, batch.obs, actions)
+        self.inference += time.perf_counter() - started
+        return actions
+
+    def collect(self, decisions: int, explore: bool) -> Chunk:
+        """Up to `decisions` decisions of the running episode (fewer at its end)."""
+        chunk = Chunk(0, returns={a: [] for a in self.agents})
+        rollout = self.rollout
+        while chunk.decisions < decisions and not rollout.done:
+            outcomes = rollout.step(*self._process.decide(lambda b: self._act(b, explore)))
+            chunk.decisions += 1
+            for a, o in outcomes.items():
+                self.pairs[a].feedback(o)
+                self.running[a][o.vehicles] += o.reward
+                finished = o.vehicles[o.done]
+                chunk.returns[a].append(self.running[a][finished])
+                self.running[a][finished] = 0.0
+        for a in self.agents:
+            rows = self.pairs[a].take()
+            if rows is not None:
+                chunk.transitions[a] = rows
+            chunk.returns[a] = (np.concatenate(chunk.returns[a]) if chunk.returns[a]
+                                else np.zeros(0))
+        chunk.time, chunk.collisions = self._process.time, len(self.recorder.collisions)
+        if rollout.done:
+            rollout.close()
+            chunk.summary = self._summary()
+            chunk.seconds = {**rollout.seconds, "inference": self.inference}
+        return chunk
+
+    def _summary(self) -> dict[str, Any]:
+        cfg = self.cfg
+        s = summarize(self.recorder, cfg.warmup, cfg.warmup + cfg.episode_length)
+        return {"sim/collisions_per_h": s.collisions_per_hour, "sim/t_cross_s": s.t_cross_mean,
+                "sim/std_t_s": s.t_cross_std, "sim/fuel_ml": s.fuel_ml_per_vehicle,
+                "sim/throughput_veh_h": s.throughput_veh_per_hour,
+                "sim/cavs": int((~self.scenario.demand.is_hv).sum())}
+
+    def close(self) -> None:
+        if self.rollout is not None:
+            self.rollout.close()
