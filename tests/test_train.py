@@ -115,6 +115,12 @@ def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
     assert float(logs["1"][1]["time/updates_per_s"]) > 0
     res = _train(tmp_path / "bad", "--workers", "-1")
     assert res.returncode == 2 and "--workers must be in [0, 256]" in res.stderr
+    res = _train(tmp_path / "bad", "--device", "gpu")
+    assert res.returncode == 2 and "--device must be cpu, cuda or cuda:N" in res.stderr
+    if not torch.cuda.is_available():
+        res = _train(tmp_path / "bad", "--device", "cuda")
+        assert res.returncode == 2 and "no CUDA device" in res.stderr
+    assert not (tmp_path / "bad").exists()
 
 
 @pytest.mark.sumo

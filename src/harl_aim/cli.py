@@ -110,6 +110,9 @@ def _parser() -> argparse.ArgumentParser:
                     "process learns; 0: the episodes run in this process, deterministic "
                     "(default 0, at most 256)")
     tr.add_argument("--address", help="host:port of an existing Ray cluster for the workers")
+    tr.add_argument("--device", default="cpu",
+                    help="where the networks learn: cpu, or cuda[:N] for a GPU (needs a CUDA "
+                    "build of torch) (default cpu)")
     add_arguments(tr, TrainConfig, [f.name for f in dataclasses.fields(TrainConfig)])
     add_arguments(tr, SACConfig, [f.name for f in dataclasses.fields(SACConfig)])
     add_arguments(tr, ScenarioConfig, SCENARIO_FLAGS)
@@ -282,6 +285,21 @@ def _cmd_sweep(ns: argparse.Namespace) -> int:
     return rc
 
 
+def _check_device(device: str) -> None:
+    import torch
+
+    kind, _, index = device.partition(":")
+    if kind not in ("cpu", "cuda") or (index and (kind == "cpu" or not index.isdigit())):
+        raise UsageError(f"--device must be cpu, cuda or cuda:N (got {device!r})")
+    if kind == "cuda":
+        if not torch.cuda.is_available():
+            raise UsageError(f"--device {device}: torch finds no CUDA device here (this torch "
+                             f"is {torch.__version__}); use --device cpu")
+        if index and int(index) >= torch.cuda.device_count():
+            raise UsageError(f"--device {device}: this machine has "
+                             f"{torch.cuda.device_count()} CUDA device(s)")
+
+
 def _cmd_train(ns: argparse.Namespace) -> None:
     from harl_aim.rl.hierarchy import LOWER_DT
     from harl_aim.rl.trainer import train
@@ -295,10 +313,11 @@ def _cmd_train(ns: argparse.Namespace) -> None:
         from harl_aim.cluster import check_address
 
         check_address(ns.address)
+    _check_device(ns.device)
     started = time.perf_counter()
     trainer = train(cfg, from_args(ScenarioConfig, ns), from_args(SACConfig, ns), ns.out,
                     resume=ns.resume, progress=not ns.no_progress, workers=ns.workers,
-                    address=ns.address)
+                    address=ns.address, device=ns.device)
     best = trainer.best or {}
     print(f"{cfg.method}: {trainer.epoch} epochs ({trainer.decisions * LOWER_DT:.0f} s "
           f"simulated in all) in {time.perf_counter() - started:.0f} s wall this call")

@@ -96,10 +96,12 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
         t.mul_(1.0 - tau).add_(s, alpha=tau)
 
 
-def resolved_precision(precision: str) -> str:
-    """`SACConfig.precision` with auto decided for this CPU."""
+def resolved_precision(precision: str, device: str | torch.device = "cpu") -> str:
+    """`SACConfig.precision` with auto decided for this CPU (or the GPU `device`)."""
     if precision != "auto":
         return precision
+    if torch.device(device).type == "cuda":
+        return "bfloat16" if torch.cuda.is_bf16_supported() else "float32"
     cpu = torch.cpu
     fast = any(getattr(cpu, name, lambda: False)()  # private probes: absent is "no"
                for name in ("_is_amx_tile_supported", "_is_avx512_bf16_supported"))
@@ -196,8 +198,9 @@ class GroupActor(nn.Module):
 
     @torch.no_grad()
     def act(self, g: int, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Member g's sampled and mean actions for (B, obs_dim) observations, without padding."""
-        x = obs
+        """Member g's sampled and mean actions for (B, obs_dim) observations, without padding
+        (on the CPU, wherever the weights are)."""
+        x = obs.to(self.scale.device)
         for i, layer in enumerate(self.body[::2]):
             x = torch.addmm(layer.bias[g, 0], x, layer.weight[g, :x.shape[-1]])
             if i < 2:
@@ -205,7 +208,7 @@ class GroupActor(nn.Module):
         mean, log_std = x.chunk(2, dim=-1)
         u = mean + log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp() * torch.randn_like(mean)
         scale, bias = self.scale[g], self.bias[g]
-        return torch.tanh(u) * scale + bias, torch.tanh(mean) * scale + bias
+        return (torch.tanh(u) * scale + bias).cpu(), (torch.tanh(mean) * scale + bias).cpu()
 
 
 class SAC:
@@ -214,12 +217,14 @@ class SAC:
 
     `cfg.precision` bfloat16 runs the updates' matrix products in bfloat16 (torch.autocast;
     weights, losses and optimizer stay float32), which CPUs with AMX or AVX-512 BF16 do several
-    times faster; `act` always runs in float32."""
+    times faster; `act` always runs in float32. `device` "cuda" trains on a GPU."""
 
     def __init__(self, obs_dims: int | Sequence[int], action_low: np.ndarray,
-                 action_high: np.ndarray, cfg: SACConfig | None = None, seed: int = 0) -> None:
+                 action_high: np.ndarray, cfg: SACConfig | None = None, seed: int = 0,
+                 device: str = "cpu") -> None:
         self.cfg = cfg = cfg or SACConfig()
-        self.bfloat16 = resolved_precision(cfg.precision) == "bfloat16"
+        self.device = torch.device(device)
+        self.bfloat16 = resolved_precision(cfg.precision, self.device) == "bfloat16"
         torch.manual_seed(seed)
         self.obs_dims = [obs_dims] if isinstance(obs_dims, int) else [int(d) for d in obs_dims]
         members, n_obs = len(self.obs_dims), max(self.obs_dims)
@@ -234,9 +239,11 @@ class SAC:
         self.vf_target.load_state_dict(self.vf.state_dict())
         self.qfs = nn.ModuleList(GroupQ(self.obs_dims, n_obs, n_a, cfg.hidden)
                                  for _ in range(2 if cfg.twin_q else 1))
+        for net in (self.actor, self.vf, self.vf_target, self.qfs):
+            net.to(self.device)
         self.target_entropy = -float(n_a)  # Haarnoja et al. 2018b: -dim(A)
         self.log_alpha = torch.full((members,), float(np.log(cfg.alpha)), dtype=torch.float32,
-                                    requires_grad=bool(cfg.autotune))
+                                    device=self.device, requires_grad=bool(cfg.autotune))
         # fused: one pass over each parameter per step; the elementwise Adam of the unfused
         # kinds cost more than the updates' matrix products (measured with torch.profiler)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr, fused=True)
@@ -270,9 +277,10 @@ class SAC:
         obs, next_obs = np.zeros((2, g, b, self.n_obs), dtype=np.float32)
         for i, (batch, d) in enumerate(zip(batches, self.obs_dims)):
             obs[i, :, :d], next_obs[i, :, :d] = batch.obs, batch.next_obs
-        actions, rewards, dones = (torch.from_numpy(np.stack([getattr(x, name) for x in batches]))
+        actions, rewards, dones = (np.stack([getattr(x, name) for x in batches])
                                    for name in ("actions", "rewards", "dones"))
-        return torch.from_numpy(obs), actions, rewards, dones, torch.from_numpy(next_obs)
+        return tuple(torch.from_numpy(x).to(self.device)
+                     for x in (obs, actions, rewards, dones, next_obs))
 
     def update(self, batch: Batch) -> dict[str, float]:
         """One update of a one-member group."""
@@ -287,7 +295,9 @@ class SAC:
         if self.bfloat16:  # once here, not again in every product that reads them
             obs, next_obs = obs.bfloat16(), next_obs.bfloat16()
         alpha = self.alpha[:, None]
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
+        if noise is not None:
+            noise = noise.to(self.device)
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bfloat16):
             with torch.no_grad():
                 v_next = self.vf_target(next_obs).squeeze(-1).float()
             qf_loss = sum(q_loss(qf(obs, actions).float(), rewards, dones, v_next, cfg.gamma)
@@ -322,7 +332,7 @@ class SAC:
             logs["train/alpha_loss"] = a_loss
         soft_update(self.vf_target, self.vf, cfg.tau)
         self.updates += 1
-        return {k: v.detach().numpy() for k, v in logs.items()}
+        return {k: v.detach().cpu().numpy() for k, v in logs.items()}
 
     # -- checkpoints: tensors and plain data only (loaded with weights_only=True) ------------
     def state(self) -> dict:

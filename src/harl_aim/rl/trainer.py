@@ -21,6 +21,7 @@ lag the weights a little.
 
 from __future__ import annotations
 
+import copy
 import csv
 import dataclasses
 import io
@@ -65,7 +66,7 @@ def log_fields(method: str) -> list[str]:
 class Trainer:
     def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig,
                  sac_cfg: SACConfig, out: Path, workers: int = 0,
-                 address: str | None = None) -> None:
+                 address: str | None = None, device: str = "cpu") -> None:
         self.cfg, self.scenario_cfg, self.sac_cfg, self.out = cfg, scenario_cfg, sac_cfg, out
         self.workers, self.address = workers, address
         if workers and not address:  # the learner takes the cores the local workers leave
@@ -80,7 +81,7 @@ class Trainer:
         self.member = {a: i for i, a in enumerate(self.agents_of)}
         bounds = np.array([process.action_bounds(a) for a in self.agents_of], dtype=np.float32)
         self.learner = SAC([self.obs_dims[a] for a in self.agents_of], bounds[:, :1],
-                           bounds[:, 1:], sac_cfg, seed=cfg.seed * 10)
+                           bounds[:, 1:], sac_cfg, seed=cfg.seed * 10, device=device)
         self.local.actor = self.learner.actor
         # float16: the observations lie in [-1, 1]; 500,000 float32 pairs of 1,600 inputs
         # would take 6.5 GB per agent
@@ -182,7 +183,7 @@ class Trainer:
     def _submit(self, ray: Any, workers: list[Any]) -> list[Any]:
         if not workers:
             return []
-        weights = ray.put({k: v.detach().clone() for k, v in
+        weights = ray.put({k: v.detach().cpu().clone() for k, v in
                            self.learner.actor.state_dict().items()})
         explore = self._exploring()
         return [w.collect_with.remote(weights, CHUNK_DECISIONS, explore) for w in workers]
@@ -297,8 +298,8 @@ def start_pool(trainer: Trainer, workers: int, address: str | None) -> list[Any]
 
     ray = init_ray(workers, address)
     remote = ray.remote(num_cpus=1, max_restarts=0)(RemoteCollector)
-    return [remote.remote(trainer.cfg, trainer.scenario_cfg, trainer.learner.actor)
-            for _ in range(workers)]
+    actor = copy.deepcopy(trainer.learner.actor).cpu()  # the workers act on their CPU
+    return [remote.remote(trainer.cfg, trainer.scenario_cfg, actor) for _ in range(workers)]
 
 
 class RemoteCollector(Collector):
@@ -330,11 +331,12 @@ def history_csv(method: str, history: list[dict[str, float]]) -> str:
 
 def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, out: Path, *,
           resume: bool = False, progress: bool = True, workers: int = 0,
-          address: str | None = None) -> Trainer:
+          address: str | None = None, device: str = "cpu") -> Trainer:
     """Train to `cfg.epochs` epochs, writing after every epoch: checkpoints/last.pt (all state,
     for --resume), best.pt (the best epoch's policy), policy.pt (the last epoch's policy),
     train.csv and TensorBoard events under tb/. `workers`: simulation workers on Ray (0: the
-    episodes run in this process), on the cluster at `address` if given."""
+    episodes run in this process), on the cluster at `address` if given; `device`: where the
+    networks learn (cpu, or cuda for a GPU)."""
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
@@ -345,7 +347,8 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
                          "or choose another --out")
     if resume and not last.exists():
         raise UsageError(f"--resume: no checkpoint at {last}")
-    trainer = Trainer(cfg, scenario_cfg, sac_cfg, out, workers=workers, address=address)
+    trainer = Trainer(cfg, scenario_cfg, sac_cfg, out, workers=workers, address=address,
+                      device=device)
     if resume:
         trainer.load_state(checkpoint.load(last, cfg.method), last)
     steps = round(cfg.episode_length / LOWER_DT)
