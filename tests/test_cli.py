@@ -62,6 +62,41 @@ def test_other_commands_bad_input_one_line_exit_2(tmp_path, args, says):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("command", ["evaluate", "compare --methods lqf", "train", "scenario build"])
+def test_out_that_is_a_file_or_cannot_be_written_is_one_line_exit_2(tmp_path, command):
+    a_file = tmp_path / "results.txt"
+    a_file.write_text("kept\n")
+    for out, says in ((a_file, "is a file; give a folder"),
+                      (a_file / "sub", "results.txt is a file, not a folder"),
+                      (Path("/proc/harl-aim-test"), "cannot write in /proc")):
+        proc = harl_aim(*command.split(), "--out", str(out))
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and says in lines[0], lines
+    assert a_file.read_text() == "kept\n" and sorted(tmp_path.iterdir()) == [a_file]
+
+
+def test_flags_are_not_taken_by_their_prefix(tmp_path):
+    # `--seed` is not `--seeds`: a mistyped flag is refused, not silently widened
+    proc = harl_aim("compare", "--methods", "lqf", "--seed", "77", "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2 and "unrecognized arguments: --seed 77" in proc.stderr
+
+
+def test_result_files_are_readable_by_others(tmp_path):
+    from harl_aim.io import atomic_write_text
+
+    atomic_write_text(tmp_path / "a.txt", "x")
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o666 & ~_umask()
+
+
+def _umask():
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @pytest.mark.sumo
 @pytest.mark.slow  # two evaluate runs in subprocesses: 13 s on an idle 2-core VM, longer under load
 def test_evaluate_prints_metrics_writes_files_and_repeats_exactly(tmp_path):

@@ -10,8 +10,10 @@ import dataclasses
 import json
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from harl_aim.config import add_arguments, from_args, parse_settings
 from harl_aim.errors import UsageError
@@ -26,8 +28,31 @@ DEFAULT_FLOWS = ",".join(f"{flow:g}" for flow in FLOW_LEVELS.values())
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        # no prefixes: `--seed 77` must not be taken as `--seeds 77`
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # one line, not argparse's usage block
         raise UsageError(message)
+
+
+def check_out(out: Path) -> None:
+    """Refuse, before any work, an `--out` that is a file or a place that cannot be written;
+    the check leaves nothing behind."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is a file; give a folder (new or existing)")
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise UsageError(f"--out {out}: {parent} is a file, not a folder")
+    try:  # a real probe: permissions alone do not tell (root, read-only mounts, /proc)
+        os.rmdir(tempfile.mkdtemp(prefix=".harl-aim-probe-", dir=parent))
+    except OSError as exc:
+        raise UsageError(f"--out {out}: cannot write in {parent} "
+                         f"({exc.strerror or exc})") from None
 
 
 def _add_set(parser: argparse.ArgumentParser) -> None:
@@ -331,6 +356,8 @@ def _cmd_train(ns: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> int:
     try:
         ns = _parser().parse_args(argv)
+        if getattr(ns, "out", None) is not None and ns.command != "plot-training":
+            check_out(ns.out)
         if ns.command == "scenario":
             _cmd_scenario_build(ns)
         elif ns.command == "evaluate":
