@@ -1,8 +1,10 @@
 """The `harl-aim` command in a subprocess: output, saved files, determinism, bad input."""
 
 import json
+import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -74,6 +76,17 @@ def test_out_that_is_a_file_or_cannot_be_written_is_one_line_exit_2(tmp_path, co
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and says in lines[0], lines
     assert a_file.read_text() == "kept\n" and sorted(tmp_path.iterdir()) == [a_file]
+
+
+def test_gui_without_a_display_is_one_line_exit_2_within_seconds(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    started = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "harl_aim.cli", "evaluate", "--gui",
+                           "--method", "fixed-time", "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True, cwd=ROOT, env=env, timeout=60)
+    assert time.monotonic() - started < 10
+    assert proc.returncode == 2 and "--gui needs a display" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
 def test_flags_are_not_taken_by_their_prefix(tmp_path):

@@ -234,6 +234,10 @@ def _cmd_evaluate(ns: argparse.Namespace) -> None:
     cfg = from_args(ScenarioConfig, ns)
     settings = parse_settings(ns.set)
     check_settings(settings, [run.method])
+    if ns.gui:
+        from harl_aim.sim.simulation import check_gui
+
+        check_gui()
     started = time.perf_counter()
     summary = evaluate(run, cfg, ns.out, gui=ns.gui, net_file=ns.net, checkpoint=ns.checkpoint,
                        settings=settings)

@@ -11,7 +11,9 @@ measured, and the trips' time loss comes from SUMO's tripinfo output at the end.
 
 from __future__ import annotations
 
+import os
 import shutil
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -20,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from harl_aim.errors import UsageError
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.config import WINDOW_START_M
 from harl_aim.scenario.demand import vehicle_id, vehicle_index
@@ -41,6 +44,19 @@ _libsumo_busy = False
 def libsumo_available() -> bool:
     """Whether this process can start a libsumo simulation now."""
     return not _libsumo_busy
+
+
+TRACI_TRIES = 10
+"""Connection attempts of TraCI to a SUMO it started (one per second; TraCI's default is 60)."""
+
+
+def check_gui() -> None:
+    """Fail in one line, before anything starts, where sumo-gui cannot open a window."""
+    binary("sumo-gui")
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        raise UsageError("--gui needs a display, and DISPLAY is not set: run without --gui, "
+                         "on a desktop, or under xvfb-run")
 
 
 class Simulation:
@@ -106,7 +122,8 @@ class Simulation:
         if self._backend == "traci":
             import traci
             label = f"harl-aim-{id(self)}"
-            traci.start(self._cmd, label=label)
+            # bounded: a sumo-gui that cannot start must not keep TraCI retrying for a minute
+            traci.start(self._cmd, label=label, numRetries=TRACI_TRIES)
             sumo = traci.getConnection(label)  # its own connection: several may run at once
         else:
             if _libsumo_busy:
