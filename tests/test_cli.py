@@ -64,7 +64,8 @@ def test_other_commands_bad_input_one_line_exit_2(tmp_path, args, says):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("command", ["evaluate", "compare --methods lqf", "train", "scenario build"])
+@pytest.mark.parametrize("command", ["evaluate", "compare --methods lqf", "train",
+                                     "scenario build"])
 def test_out_that_is_a_file_or_cannot_be_written_is_one_line_exit_2(tmp_path, command):
     a_file = tmp_path / "results.txt"
     a_file.write_text("kept\n")
