@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 import torch
 
+from harl_aim.errors import UsageError
 from harl_aim.rl.buffers import ReplayBuffer
 from harl_aim.rl.collect import Transitions
-from harl_aim.rl.config import SACConfig
+from harl_aim.rl.config import SACConfig, TrainConfig
 from harl_aim.rl.process import Outcome
 from harl_aim.rl.sac import SAC
+from harl_aim.scenario import ScenarioConfig
 
 TINY = ["--flow", "900", "--hv-share", "0.5", "--episode-length", "15", "--warmup", "10",
         "--learning-starts", "5", "--batch-size", "16", "--hidden", "32", "--no-progress"]
@@ -52,6 +54,17 @@ def test_transitions_pair_decisions_rewards_and_next_states():
     memory.add(*rows)
     assert len(memory) == 3
     assert sorted(memory.terminations[:3].tolist()) == [0.0, 0.0, 1.0]
+
+
+def test_a_training_mix_gives_each_episode_its_flow_and_hv_share_in_turn():
+    cfg = TrainConfig(flows="450,900,1200", hv_shares="0.2,0.8")
+    got = [(s.flow, s.hv_share) for s in
+           (cfg.episode_scenario(ScenarioConfig(), k) for k in range(1, 8))]
+    assert got == [(450, 0.2), (900, 0.2), (1200, 0.2), (450, 0.8), (900, 0.8), (1200, 0.8),
+                   (450, 0.2)]
+    assert TrainConfig().episode_scenario(ScenarioConfig(flow=700), 5).flow == 700
+    with pytest.raises(UsageError, match="--flows must hold values in"):
+        TrainConfig(flows="450,0")
 
 
 def test_replay_memory_and_agent_state_round_trip(tmp_path):
@@ -101,7 +114,7 @@ def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
         out = tmp_path / f"w{workers}"
         # batches of 4: the junction agents' memories hold one during epoch 2
         res = _train(out, "--epochs", "2", "--batch-size", "4", "--workers", workers,
-                     timeout=300)
+                     "--flows", "900,1200", timeout=300)
         assert res.returncode == 0, res.stderr
         header, *rows = (out / "train.csv").read_text().splitlines()
         logs[workers] = [dict(zip(header.split(","), r.split(","))) for r in rows]
@@ -110,6 +123,9 @@ def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
     for ours, theirs in zip(logs["0"], logs["1"]):
         assert ours["decisions"] == theirs["decisions"] and ours["sim_time_s"] == \
             theirs["sim_time_s"]
+        # one worker draws the episodes the in-process trainer does, flows in turn
+        assert ours["sim/flow"] == theirs["sim/flow"]
+    assert [row["sim/flow"] for row in logs["1"]] == ["900.0", "1200.0"]
     # both learned in epoch 2, once every memory held a batch
     assert float(logs["0"][1]["time/updates_per_s"]) > 0
     assert float(logs["1"][1]["time/updates_per_s"]) > 0
@@ -128,7 +144,7 @@ def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
 def test_kill_9_then_resume_ends_with_all_epochs(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "harl_aim.cli", "train", "--out", str(out),
-                             "--epochs", "3", *TINY], stdout=subprocess.PIPE,
+                             "--epochs", "8", *TINY], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     deadline = time.time() + 240
     log = out / "train.csv"
@@ -136,16 +152,17 @@ def test_kill_9_then_resume_ends_with_all_epochs(tmp_path):
                                           len(log.read_text().splitlines()) >= 2):
         assert proc.poll() is None, proc.stdout.read()
         time.sleep(0.2)
-    time.sleep(1.0)  # into epoch 2
+    # at once: an epoch of TINY takes well under a second, and the kill must land before the
+    # last one
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     done_before = len(log.read_text().splitlines()) - 1
-    assert 1 <= done_before < 3
-    res = _train(out, "--epochs", "3", "--resume", timeout=300)
+    assert 1 <= done_before < 8
+    res = _train(out, "--epochs", "8", "--resume", timeout=300)
     assert res.returncode == 0, res.stderr
     rows = [line.split(",")[0] for line in log.read_text().splitlines()[1:]]
-    assert rows == ["1", "2", "3"]
-    assert "3 epochs" in res.stdout
+    assert rows == [str(e) for e in range(1, 9)]
+    assert "8 epochs" in res.stdout
     for name in ("best.pt", "policy.pt", "checkpoints/last.pt"):
         assert (out / name).is_file()
     assert not list(out.rglob("*.tmp"))

@@ -109,10 +109,12 @@ class Collector:
         self.actor.load_state_dict(state)
 
     def scenario_of(self, episode: int) -> Scenario:
-        """Episode `episode`'s scenario: its own Poisson demand, seed * 1000 + episode."""
+        """Episode `episode`'s scenario: its flow and HV share (`TrainConfig.episode_scenario`),
+        and its own Poisson demand, seed * 1000 + episode."""
         if self.scenario is None or self.episode != episode:
             end = self.cfg.warmup + self.cfg.episode_length
-            self.scenario = build_scenario(self.scenario_cfg, self.folder / "scenario",
+            self.scenario = build_scenario(self.cfg.episode_scenario(self.scenario_cfg, episode),
+                                           self.folder / "scenario",
                                            end_time=end + 1.0,
                                            seed=self.cfg.seed * 1000 + episode)
             self.episode = episode
@@ -180,7 +182,9 @@ class Collector:
     def _summary(self) -> dict[str, Any]:
         cfg = self.cfg
         s = summarize(self.recorder, cfg.warmup, cfg.warmup + cfg.episode_length)
-        return {"sim/collisions_per_h": s.collisions_per_hour, "sim/t_cross_s": s.t_cross_mean,
+        scenario = self.cfg.episode_scenario(self.scenario_cfg, self.episode)
+        return {"sim/flow": scenario.flow, "sim/hv_share": scenario.hv_share,
+                "sim/collisions_per_h": s.collisions_per_hour, "sim/t_cross_s": s.t_cross_mean,
                 "sim/std_t_s": s.t_cross_std, "sim/fuel_ml": s.fuel_ml_per_vehicle,
                 "sim/throughput_veh_h": s.throughput_veh_per_hour,
                 "sim/cavs": int((~self.scenario.demand.is_hv).sum())}

@@ -40,7 +40,7 @@ from harl_aim.io import atomic_write_text
 from harl_aim.rl import checkpoint
 from harl_aim.rl.buffers import ReplayBuffer
 from harl_aim.rl.collect import Chunk, Collector
-from harl_aim.rl.config import SACConfig, TrainConfig
+from harl_aim.rl.config import SACConfig, TrainConfig, mix_values
 from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.process import learned_method
 from harl_aim.rl.sac import SAC
@@ -51,7 +51,8 @@ CHUNK_DECISIONS = 10
 weights (a few MB) cost little beside its updates, short enough that actions lag little."""
 
 
-LOG_FIELDS = ["epoch", "sim_time_s", "wall_s", "decisions", "sim/collisions_per_h",
+LOG_FIELDS = ["epoch", "sim_time_s", "wall_s", "decisions", "sim/flow", "sim/hv_share",
+              "sim/collisions_per_h",
               "sim/t_cross_s", "sim/std_t_s", "sim/fuel_ml", "sim/throughput_veh_h",
               "sim/cavs", "time/sim_s_per_wall_s", "time/updates_per_s"]
 AGENT_LOG = ["episode_reward", "transitions", "qf_loss", "vf_loss", "actor_loss", "alpha",
@@ -88,6 +89,11 @@ class Trainer:
         self.memories = {a: ReplayBuffer(sac_cfg.buffer_size, self.obs_dims[a], 1,
                                          seed=cfg.seed * 10 + a, obs_dtype=np.float16)
                          for a in self.agents_of}
+        self.mix_size = len(mix_values(cfg.flows, "flows") or [0]) * \
+            len(mix_values(cfg.hv_shares, "hv_shares") or [0])
+        """Scenarios in the training mix (1: one flow and HV share)."""
+        self.recent: list[dict[str, float]] = []
+        """The last `mix_size` episodes' figures, oldest first."""
         self.pool: list[Any] = []
         """The Ray workers' collectors, started at the first epoch that needs them."""
         self.epoch = 0
@@ -203,6 +209,7 @@ class Trainer:
             self._epoch_here(epoch, stats, progress)
         wall = time.perf_counter() - started
         episodes = stats["summaries"]
+        self.recent = (self.recent + episodes)[-self.mix_size:]
         row: dict[str, float] = {
             "epoch": epoch, "sim_time_s": self.decisions * LOWER_DT, "wall_s": wall,
             "decisions": self.decisions,
@@ -233,13 +240,19 @@ class Trainer:
     # -- checkpoints ----------------------------------------------------------------------------
     def is_better(self, row: dict[str, float]) -> bool:
         """The best epoch: fewest collisions per hour, then the shortest mean t_cross (epochs
-        with random actions only do not count)."""
+        with random actions only do not count). Training over a mix of flows and HV shares,
+        the figures are the means over the last episodes that hold each of the mix's scenarios
+        once, so that epochs are compared on the same traffic."""
         if self.decisions * LOWER_DT <= self.cfg.learning_starts:
             return False
-        key = (row["sim/collisions_per_h"], _or_inf(row["sim/t_cross_s"]))
-        if self.best is None or key < (self.best["sim/collisions_per_h"],
-                                       _or_inf(self.best["sim/t_cross_s"])):
-            self.best = dict(row)
+        window = self.recent[-self.mix_size:]
+        if len(window) < self.mix_size:
+            return False
+        key = (_finite_mean([e["sim/collisions_per_h"] for e in window]),
+               _or_inf(_finite_mean([e["sim/t_cross_s"] for e in window])))
+        if self.best is None or key < (self.best["key/collisions_per_h"],
+                                       self.best["key/t_cross_s"]):
+            self.best = {**row, "key/collisions_per_h": key[0], "key/t_cross_s": key[1]}
             return True
         return False
 
@@ -252,7 +265,7 @@ class Trainer:
     def state(self) -> dict[str, Any]:
         return {**self.policy({"epoch": self.epoch}), "settings": self.settings(),
                 "epoch": self.epoch, "decisions": self.decisions, "history": self.history,
-                "best": self.best, "seconds": dict(self.seconds),
+                "best": self.best, "recent": self.recent, "seconds": dict(self.seconds),
                 "learner": self.learner.state(),
                 "memories": {str(a): m.state() for a, m in self.memories.items()},
                 "torch_rng": torch.get_rng_state()}
@@ -274,6 +287,7 @@ class Trainer:
                              f"({str(exc).splitlines()[0][:120]})") from None
         self.epoch, self.decisions = int(data["epoch"]), int(data["decisions"])
         self.history, self.best = list(data["history"]), data["best"]
+        self.recent = list(data["recent"])
         self.seconds = defaultdict(float, data["seconds"])
 
 
