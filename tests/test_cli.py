@@ -26,6 +26,8 @@ def harl_aim(*args: str) -> subprocess.CompletedProcess:
     (["--net", "pyproject.toml"], "is not valid XML"),
     (["--net", "src"], "net file src is a folder; give the .net.xml file in it"),
     (["--flow", "lots"], "argument --flow: invalid float value: 'lots'"),
+    (["--net", "pyproject.toml", "--lane-width", "3"],
+     "--lane-width shape(s) the generated junction and do(es) not apply with --net"),
 ])
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, args, says):
     out = tmp_path / "out"

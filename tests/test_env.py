@@ -19,6 +19,18 @@ def test_pettingzoo_parallel_api():
         env.close()
 
 
+def test_pettingzoo_parallel_api_on_a_t_junction(tmp_path):
+    from harl_aim.scenario.examples import t_junction
+
+    env = parallel_env(**SMALL, net=t_junction(tmp_path / "net"))
+    try:
+        parallel_api_test(env, num_cycles=100)
+        env.reset(seed=1)
+        assert env.process.scenario.net.movements and len(env.process.scenario.net.movements) == 6
+    finally:
+        env.close()
+
+
 def test_pettingzoo_parallel_seed():
     parallel_seed_test(lambda: parallel_env(**SMALL), num_cycles=100)
 

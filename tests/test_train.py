@@ -57,14 +57,14 @@ def test_transitions_pair_decisions_rewards_and_next_states():
 
 
 def test_a_training_mix_gives_each_episode_its_flow_and_hv_share_in_turn():
-    cfg = TrainConfig(flows="450,900,1200", hv_shares="0.2,0.8")
+    cfg = TrainConfig(mix_flows="450,900,1200", mix_hv_shares="0.2,0.8")
     got = [(s.flow, s.hv_share) for s in
            (cfg.episode_scenario(ScenarioConfig(), k) for k in range(1, 8))]
     assert got == [(450, 0.2), (900, 0.2), (1200, 0.2), (450, 0.8), (900, 0.8), (1200, 0.8),
                    (450, 0.2)]
     assert TrainConfig().episode_scenario(ScenarioConfig(flow=700), 5).flow == 700
-    with pytest.raises(UsageError, match="--flows must hold values in"):
-        TrainConfig(flows="450,0")
+    with pytest.raises(UsageError, match="--mix-flows must hold values in"):
+        TrainConfig(mix_flows="450,0")
 
 
 def test_replay_memory_and_agent_state_round_trip(tmp_path):
@@ -105,6 +105,25 @@ def _train(out, *extra, **kwargs):
 
 
 @pytest.mark.sumo
+def test_train_on_a_users_net_and_its_policy_runs_there_only(tmp_path):
+    from harl_aim.scenario.examples import t_junction
+
+    net = t_junction(tmp_path / "net")
+    out = tmp_path / "run"
+    res = _train(out, "--epochs", "1", "--net", str(net), timeout=300)
+    assert res.returncode == 0, res.stderr
+    ev = [sys.executable, "-m", "harl_aim.cli", "evaluate", "--method", "harl", "--checkpoint",
+          str(out / "policy.pt"), "--duration", "20", "--warmup", "10"]
+    there = subprocess.run([*ev, "--net", str(net), "--out", str(tmp_path / "ev")],
+                           capture_output=True, text=True, timeout=120)
+    assert there.returncode == 0, there.stderr
+    default = subprocess.run([*ev, "--out", str(tmp_path / "ev2")], capture_output=True,
+                             text=True, timeout=120)
+    assert default.returncode == 2 and "trained on another junction layout" in default.stderr
+    assert len(default.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.sumo
 @pytest.mark.slow
 def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
     """`--workers 1`: the episodes run in a Ray worker while this process learns; the log, the
@@ -114,7 +133,7 @@ def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
         out = tmp_path / f"w{workers}"
         # batches of 4: the junction agents' memories hold one during epoch 2
         res = _train(out, "--epochs", "2", "--batch-size", "4", "--workers", workers,
-                     "--flows", "900,1200", timeout=300)
+                     "--mix-flows", "900,1200", timeout=300)
         assert res.returncode == 0, res.stderr
         header, *rows = (out / "train.csv").read_text().splitlines()
         logs[workers] = [dict(zip(header.split(","), r.split(","))) for r in rows]

@@ -37,6 +37,19 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+NET_GEOMETRY = ("approach_length", "exit_length", "lane_width", "speed_limit")
+"""Scenario flags that shape the generated junction: a user's net has its own."""
+
+
+def _check_net_flags(ns: argparse.Namespace) -> None:
+    given = [name for name in NET_GEOMETRY if getattr(ns, name, None) is not None]
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise UsageError(f"{flags} shape(s) the generated junction and do(es) not apply with "
+                         "--net, whose file gives its own geometry; with --net use --flow, "
+                         "--hv-share and --turn-share")
+
+
 def check_out(out: Path) -> None:
     """Refuse, before any work, an `--out` that is a file or a place that cannot be written;
     the check leaves nothing behind."""
@@ -135,6 +148,8 @@ def _parser() -> argparse.ArgumentParser:
                     "process learns; 0: the episodes run in this process, deterministic "
                     "(default 0, at most 256)")
     tr.add_argument("--address", help="host:port of an existing Ray cluster for the workers")
+    tr.add_argument("--net", type=Path, help="your own single-intersection SUMO net to train "
+                    "on (its policy then runs on that net only)")
     tr.add_argument("--device", default="cpu",
                     help="where the networks learn: cpu, or cuda[:N] for a GPU (needs a CUDA "
                     "build of torch) (default cpu)")
@@ -346,7 +361,7 @@ def _cmd_train(ns: argparse.Namespace) -> None:
     started = time.perf_counter()
     trainer = train(cfg, from_args(ScenarioConfig, ns), from_args(SACConfig, ns), ns.out,
                     resume=ns.resume, progress=not ns.no_progress, workers=ns.workers,
-                    address=ns.address, device=ns.device)
+                    address=ns.address, device=ns.device, net_file=ns.net)
     best = trainer.best or {}
     print(f"{cfg.method}: {trainer.epoch} epochs ({trainer.decisions * LOWER_DT:.0f} s "
           f"simulated in all) in {time.perf_counter() - started:.0f} s wall this call")
@@ -362,6 +377,8 @@ def main(argv: list[str] | None = None) -> int:
         ns = _parser().parse_args(argv)
         if getattr(ns, "out", None) is not None and ns.command != "plot-training":
             check_out(ns.out)
+        if getattr(ns, "net", None) is not None:
+            _check_net_flags(ns)
         if ns.command == "scenario":
             _cmd_scenario_build(ns)
         elif ns.command == "evaluate":

@@ -56,26 +56,26 @@ class TrainConfig:
                       lt=2**31)
     control_zone: float = param(CONTROL_ZONE_M, "length of the optimization area before the "
                                 "stop line", "m", gt=0)
-    flows: str = param("", "comma-separated flows to train over, one per episode in turn "
+    mix_flows: str = param("", "comma-separated flows to train over, one per episode in turn "
                        "[veh/lane/h] (default: --flow alone)")
-    hv_shares: str = param("", "comma-separated HV shares to train over, each with every flow "
+    mix_hv_shares: str = param("", "comma-separated HV shares to train over, each with every flow "
                            "in turn (default: --hv-share alone)")
 
     def __post_init__(self) -> None:
         check_fields(self)
         learned_method(self.method)  # an unknown name is one line naming the known ones
-        for name, (low, high) in (("flows", (0.0, 3600.0)), ("hv_shares", (0.0, 1.0))):
+        for name, (low, high) in (("mix_flows", (0.0, 3600.0)), ("mix_hv_shares", (0.0, 1.0))):
             for value in mix_values(getattr(self, name), name):
-                if not (low < value <= high if name == "flows" else low <= value <= high):
+                if not (low < value <= high if name == "mix_flows" else low <= value <= high):
                     raise FieldError(name, f"must hold values in "
-                                     f"{'(' if name == 'flows' else '['}{low:g}, {high:g}] "
+                                     f"{'(' if name == 'mix_flows' else '['}{low:g}, {high:g}] "
                                      f"(got {value:g})")
 
     def episode_scenario(self, base: ScenarioConfig, episode: int) -> ScenarioConfig:
         """The scenario of episode `episode` (from 1): the flows in turn, and after each round
         of them the next HV share."""
-        flows = mix_values(self.flows, "flows") or (base.flow,)
-        shares = mix_values(self.hv_shares, "hv_shares") or (base.hv_share,)
+        flows = mix_values(self.mix_flows, "mix_flows") or (base.flow,)
+        shares = mix_values(self.mix_hv_shares, "mix_hv_shares") or (base.hv_share,)
         k = episode - 1
         return replace(base, flow=flows[k % len(flows)],
                        hv_share=shares[(k // len(flows)) % len(shares)])

@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import csv
 import dataclasses
+import hashlib
 import io
 import math
 import os
@@ -67,14 +68,16 @@ def log_fields(method: str) -> list[str]:
 class Trainer:
     def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig,
                  sac_cfg: SACConfig, out: Path, workers: int = 0,
-                 address: str | None = None, device: str = "cpu") -> None:
+                 address: str | None = None, device: str = "cpu",
+                 net_file: Path | None = None) -> None:
         self.cfg, self.scenario_cfg, self.sac_cfg, self.out = cfg, scenario_cfg, sac_cfg, out
+        self.net_file = Path(net_file) if net_file else None
         self.workers, self.address = workers, address
         if workers and not address:  # the learner takes the cores the local workers leave
             torch.set_num_threads(max(1, (os.cpu_count() or 1) - workers))
         self.process_class = learned_method(cfg.method)
         self.agents_of = self.process_class.agents
-        self.local = Collector(cfg, scenario_cfg, None, folder=out)
+        self.local = Collector(cfg, scenario_cfg, None, folder=out, net_file=net_file)
         self.scenario = self.local.scenario_of(1)
         process = self.local.process(self.scenario)
         self.obs_dims = process.obs_dims()
@@ -89,8 +92,8 @@ class Trainer:
         self.memories = {a: ReplayBuffer(sac_cfg.buffer_size, self.obs_dims[a], 1,
                                          seed=cfg.seed * 10 + a, obs_dtype=np.float16)
                          for a in self.agents_of}
-        self.mix_size = len(mix_values(cfg.flows, "flows") or [0]) * \
-            len(mix_values(cfg.hv_shares, "hv_shares") or [0])
+        self.mix_size = len(mix_values(cfg.mix_flows, "mix_flows") or [0]) * \
+            len(mix_values(cfg.mix_hv_shares, "mix_hv_shares") or [0])
         """Scenarios in the training mix (1: one flow and HV share)."""
         self.recent: list[dict[str, float]] = []
         """The last `mix_size` episodes' figures, oldest first."""
@@ -108,7 +111,9 @@ class Trainer:
     def settings(self) -> dict[str, Any]:
         train = dataclasses.asdict(self.cfg)
         train.pop("epochs")  # a resumed run may train for more epochs
-        return {"train": train, "scenario": dataclasses.asdict(self.scenario_cfg),
+        net = None if self.net_file is None else \
+            hashlib.sha256(self.net_file.read_bytes()).hexdigest()[:16]
+        return {"train": train, "scenario": {**dataclasses.asdict(self.scenario_cfg), "net": net},
                 "sac": dataclasses.asdict(self.sac_cfg)}
 
     def updates(self) -> int:
@@ -313,17 +318,24 @@ def start_pool(trainer: Trainer, workers: int, address: str | None) -> list[Any]
     ray = init_ray(workers, address)
     remote = ray.remote(num_cpus=1, max_restarts=0)(RemoteCollector)
     actor = copy.deepcopy(trainer.learner.actor).cpu()  # the workers act on their CPU
-    return [remote.remote(trainer.cfg, trainer.scenario_cfg, actor) for _ in range(workers)]
+    net = trainer.net_file.read_bytes() if trainer.net_file else None
+    return [remote.remote(trainer.cfg, trainer.scenario_cfg, actor, net)
+            for _ in range(workers)]
 
 
 class RemoteCollector(Collector):
-    """A `Collector` in a Ray worker: its own scratch folder and its own copy of the actors."""
+    """A `Collector` in a Ray worker: its own scratch folder, its own copy of the actors and of
+    the user's net (`net`: the file's bytes; the worker may be on another machine)."""
 
-    def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig, actor: Any) -> None:
+    def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig, actor: Any,
+                 net: bytes | None) -> None:
         # one thread: SUMO and the small forward passes gain nothing from more, and a second
         # busy-waiting OpenMP thread would slow the learner on the next core
         torch.set_num_threads(1)
         super().__init__(cfg, scenario_cfg, actor)
+        if net is not None:
+            self.net_file = self.folder / "user.net.xml"
+            self.net_file.write_bytes(net)
 
     def collect_with(self, weights: dict[str, torch.Tensor], decisions: int,
                      explore: bool) -> Chunk:
@@ -345,12 +357,13 @@ def history_csv(method: str, history: list[dict[str, float]]) -> str:
 
 def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, out: Path, *,
           resume: bool = False, progress: bool = True, workers: int = 0,
-          address: str | None = None, device: str = "cpu") -> Trainer:
+          address: str | None = None, device: str = "cpu",
+          net_file: Path | None = None) -> Trainer:
     """Train to `cfg.epochs` epochs, writing after every epoch: checkpoints/last.pt (all state,
     for --resume), best.pt (the best epoch's policy), policy.pt (the last epoch's policy),
     train.csv and TensorBoard events under tb/. `workers`: simulation workers on Ray (0: the
     episodes run in this process), on the cluster at `address` if given; `device`: where the
-    networks learn (cpu, or cuda for a GPU)."""
+    networks learn (cpu, or cuda for a GPU); `net_file`: a user's net to train on."""
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
@@ -362,7 +375,7 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
     if resume and not last.exists():
         raise UsageError(f"--resume: no checkpoint at {last}")
     trainer = Trainer(cfg, scenario_cfg, sac_cfg, out, workers=workers, address=address,
-                      device=device)
+                      device=device, net_file=net_file)
     if resume:
         trainer.load_state(checkpoint.load(last, cfg.method), last)
     steps = round(cfg.episode_length / LOWER_DT)
