@@ -74,7 +74,8 @@ class AIMConfig:
                           ge=0)
     request_distance: float = param(120.0, "CAVs ask for a reservation from this distance to "
                                     "the stop line", "m", gt=0)
-    request_period: float = param(0.5, "a refused vehicle asks again after this time", "s", gt=0)
+    request_period: float = param(0.1, "a refused vehicle asks again after this time (0.1: at "
+                                  "every SUMO step of the default 0.1 s)", "s", gt=0)
     accel: float = param(2.5, "acceleration of a granted CAV's trajectory", "m/s^2", gt=0)
     decel: float = param(3.0, "deceleration of a granted CAV's trajectory to a slower turn "
                          "speed", "m/s^2", gt=0)

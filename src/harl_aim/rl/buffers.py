@@ -53,10 +53,16 @@ class ReplayBuffer:
         self.full = self.full or self.pos + n >= self.capacity
         self.pos = int((self.pos + n) % self.capacity)
 
-    def sample(self, batch_size: int) -> Batch:
+    def sample(self, batch_size: int, as_stored: bool = False) -> Batch:
+        """A batch drawn uniformly with replacement; observations as float32, or with
+        `as_stored` in the memory's own dtype (half the bytes to gather for float16; the
+        learner converts them once, into its padded batch)."""
         idx = self.rng.integers(0, len(self), size=batch_size)
-        return Batch(self.obs[idx].astype(np.float32), self.actions[idx], self.rewards[idx],
-                     self.next_obs[idx].astype(np.float32), self.terminations[idx])
+        obs, next_obs = self.obs[idx], self.next_obs[idx]
+        if not as_stored:
+            obs, next_obs = obs.astype(np.float32), next_obs.astype(np.float32)
+        return Batch(obs, self.actions[idx], self.rewards[idx], next_obs,
+                     self.terminations[idx])
 
     def state(self) -> dict:
         """The stored transitions and the sampling state, as tensors and plain data (for a

@@ -125,6 +125,9 @@ class GroupLinear(nn.Module):
                 self.bias[g].uniform_(-bound, bound)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.dtype != self.weight.dtype:  # bfloat16 observations: the product in bfloat16,
+            low = x.dtype                   # the output back in the weights' float32
+            return torch.baddbmm(self.bias.to(low), x, self.weight.to(low)).to(self.weight.dtype)
         return torch.baddbmm(self.bias, x, self.weight)
 
 
@@ -175,7 +178,7 @@ class GroupActor(nn.Module):
                 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """As `Actor.forward`, for (G, B, n_obs) observations; `noise` (G, B, n_a) are the
         standard normal draws of the sampled actions (fresh ones when None)."""
-        mean, log_std = self.body(obs).float().chunk(2, dim=-1)
+        mean, log_std = self.body(obs).chunk(2, dim=-1)
         std = log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp()
         if noise is None:
             noise = torch.randn_like(mean)
@@ -215,9 +218,10 @@ class SAC:
     """A group of SAC agents trained together; `obs_dims` gives each member's input width (an
     int: one agent). `action_low`/`action_high` are (n_a,) for every member or (G, n_a).
 
-    `cfg.precision` bfloat16 runs the updates' matrix products in bfloat16 (torch.autocast;
-    weights, losses and optimizer stay float32), which CPUs with AMX or AVX-512 BF16 do several
-    times faster; `act` always runs in float32. `device` "cuda" trains on a GPU."""
+    `cfg.precision` bfloat16 runs the updates' products over the observations (the networks'
+    first layers, nearly all the arithmetic) in bfloat16, which CPUs with AMX or AVX-512 BF16 do
+    several times faster; weights, the other layers, losses and optimizer stay float32, and `act`
+    runs in float32. `device` "cuda" trains on a GPU."""
 
     def __init__(self, obs_dims: int | Sequence[int], action_low: np.ndarray,
                  action_high: np.ndarray, cfg: SACConfig | None = None, seed: int = 0,
@@ -251,6 +255,8 @@ class SAC:
         self.qf_opt = torch.optim.Adam(self.qfs.parameters(), lr=cfg.lr, fused=True)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.lr)
         self.updates = 0
+        self._stacked: torch.Tensor | None = None
+        """The padded observations of the last batches (see `stack`)."""
 
     @property
     def alpha(self) -> torch.Tensor:
@@ -270,17 +276,24 @@ class SAC:
         return self.actor.member(member, self.obs_dims[member])
 
     def stack(self, batches: Sequence[Batch]) -> tuple[torch.Tensor, ...]:
-        """(G, B, ...) tensors of one batch per member, observations padded with zeros."""
+        """(G, B, ...) tensors of one batch per member on the learner's device, observations
+        padded with zeros and in the dtype of the products (bfloat16 or float32), converted
+        once from whatever float dtype the batches hold."""
         if len(batches) != len(self.obs_dims):
             raise ValueError(f"{len(batches)} batches for a group of {len(self.obs_dims)}")
         g, b = len(batches), batches[0].rewards.shape[0]
-        obs, next_obs = np.zeros((2, g, b, self.n_obs), dtype=np.float32)
+        dtype = torch.bfloat16 if self.bfloat16 else torch.float32
+        if self._stacked is None or self._stacked.shape != (2, g, b, self.n_obs):
+            # one buffer, reused: fresh megabytes every update cost their page faults
+            self._stacked = torch.zeros((2, g, b, self.n_obs), dtype=dtype)
+        obs, next_obs = self._stacked
         for i, (batch, d) in enumerate(zip(batches, self.obs_dims)):
-            obs[i, :, :d], next_obs[i, :, :d] = batch.obs, batch.next_obs
-        actions, rewards, dones = (np.stack([getattr(x, name) for x in batches])
+            # through float32: torch converts float16 to bfloat16 directly at half the speed
+            obs[i, :, :d].copy_(torch.from_numpy(batch.obs).float())
+            next_obs[i, :, :d].copy_(torch.from_numpy(batch.next_obs).float())
+        actions, rewards, dones = (torch.from_numpy(np.stack([getattr(x, name) for x in batches]))
                                    for name in ("actions", "rewards", "dones"))
-        return tuple(torch.from_numpy(x).to(self.device)
-                     for x in (obs, actions, rewards, dones, next_obs))
+        return tuple(x.to(self.device) for x in (obs, actions, rewards, dones, next_obs))
 
     def update(self, batch: Batch) -> dict[str, float]:
         """One update of a one-member group."""
@@ -291,36 +304,34 @@ class SAC:
         """One gradient update of every member, from one batch each; the (G,) losses.
         `noise`: the policy's standard normal draws (G, B, n_a), fresh when None."""
         cfg = self.cfg
+        # the observations come in the first layers' dtype: cast once, not in every product
         obs, actions, rewards, dones, next_obs = self.stack(batches)
-        if self.bfloat16:  # once here, not again in every product that reads them
-            obs, next_obs = obs.bfloat16(), next_obs.bfloat16()
         alpha = self.alpha[:, None]
         if noise is not None:
             noise = noise.to(self.device)
-        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bfloat16):
-            with torch.no_grad():
-                v_next = self.vf_target(next_obs).squeeze(-1).float()
-            qf_loss = sum(q_loss(qf(obs, actions).float(), rewards, dones, v_next, cfg.gamma)
-                          for qf in self.qfs)
-            self.qf_opt.zero_grad()
-            qf_loss.sum().backward()  # a sum over members: each member's own gradient
-            self.qf_opt.step()
+        with torch.no_grad():
+            v_next = self.vf_target(next_obs).squeeze(-1)
+        qf_loss = sum(q_loss(qf(obs, actions), rewards, dones, v_next, cfg.gamma)
+                      for qf in self.qfs)
+        self.qf_opt.zero_grad()
+        qf_loss.sum().backward()  # a sum over members: each member's own gradient
+        self.qf_opt.step()
 
-            new_actions, log_pi, _ = self.actor(obs, noise)
-            for p in self.qfs.parameters():  # J_V and J_pi do not train Q
-                p.requires_grad_(False)
-            q_new = self._q(obs, new_actions).float()
-            for p in self.qfs.parameters():
-                p.requires_grad_(True)
-            vf_loss = value_loss(self.vf(obs).squeeze(-1).float(), q_new, log_pi, alpha)
-            self.vf_opt.zero_grad()
-            vf_loss.sum().backward()
-            self.vf_opt.step()
+        new_actions, log_pi, _ = self.actor(obs, noise)
+        for p in self.qfs.parameters():  # J_V and J_pi do not train Q
+            p.requires_grad_(False)
+        q_new = self._q(obs, new_actions)
+        for p in self.qfs.parameters():
+            p.requires_grad_(True)
+        vf_loss = value_loss(self.vf(obs).squeeze(-1), q_new, log_pi, alpha)
+        self.vf_opt.zero_grad()
+        vf_loss.sum().backward()
+        self.vf_opt.step()
 
-            actor_loss = policy_loss(log_pi, q_new, alpha)
-            self.actor_opt.zero_grad()
-            actor_loss.sum().backward()
-            self.actor_opt.step()
+        actor_loss = policy_loss(log_pi, q_new, alpha)
+        self.actor_opt.zero_grad()
+        actor_loss.sum().backward()
+        self.actor_opt.step()
 
         logs = {"train/qf_loss": qf_loss, "train/vf_loss": vf_loss,
                 "train/actor_loss": actor_loss, "train/alpha": alpha[:, 0]}

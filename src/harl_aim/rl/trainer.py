@@ -149,7 +149,7 @@ class Trainer:
         started = time.perf_counter()
         sums, counts = stats["sums"], stats["counts"]
         for _ in range(due * self.cfg.updates_per_step):
-            logs = self.learner.update_group([self.memories[a].sample(size)
+            logs = self.learner.update_group([self.memories[a].sample(size, as_stored=True)
                                               for a in self.agents_of])
             for name, values in logs.items():
                 for a, value in zip(self.agents_of, values.tolist()):
