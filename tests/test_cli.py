@@ -92,6 +92,34 @@ def test_gui_without_a_display_is_one_line_exit_2_within_seconds(tmp_path):
     assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
+def _options(parser, path=()):
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _options(sub, (*path, name))
+        elif action.option_strings and action.dest != "help":
+            yield " ".join(path), action
+
+
+def test_every_flag_says_its_unit_range_and_default():
+    import re
+
+    from harl_aim.cli import _parser
+
+    spec = re.compile(r"\((unit [^;]+|no unit); range [^;]+; default [^)]*\)")
+    options = list(_options(_parser()))
+    assert len(options) > 100
+    bad = [f"{cmd} {a.option_strings[0]}: {a.help!r}" for cmd, a in options
+           if not (a.help and spec.search(a.help))]
+    assert not bad, "\n".join(bad)
+    # and argparse shows them: --help renders without errors, with a range from the bounds
+    proc = harl_aim("evaluate", "--help")
+    assert proc.returncode == 0 and "(unit veh/lane/h; range (0, 3600]; default 450.0)" in \
+        " ".join(proc.stdout.split())
+
+
 def test_flags_are_not_taken_by_their_prefix(tmp_path):
     # `--seed` is not `--seeds`: a mistyped flag is refused, not silently widened
     proc = harl_aim("compare", "--methods", "lqf", "--seed", "77", "--out", str(tmp_path / "o"))

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from harl_aim.config import add_arguments, from_args, parse_settings
+from harl_aim.config import add_arguments, flag_spec, from_args, parse_settings
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
 from harl_aim.rl.config import SACConfig, TrainConfig
@@ -37,6 +37,8 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+OUT_RANGE = "a new or existing folder"
+NET_RANGE = "a .net.xml file with one intersection"
 NET_GEOMETRY = ("approach_length", "exit_length", "lane_width", "speed_limit")
 """Scenario flags that shape the generated junction: a user's net has its own."""
 
@@ -72,8 +74,9 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="set", action="append", default=[],
                         metavar="PREFIX.KEY=VALUE",
                         help="a controller setting (repeatable): aim.* for fcfs-vtl, "
-                        "fcfs-vtl-platoon and reservation, fixed_time.*, lqf.*; e.g. "
-                        "--set aim.margin=0.4 (docs/design.md, 'Controller settings')")
+                        "fcfs-vtl-platoon and reservation, fixed_time.*, lqf.*, shield.*; e.g. "
+                        "--set aim.margin=0.4 (docs/design.md, 'Controller settings') "
+                        + flag_spec("", "a setting of the method and its range", None))
 
 
 def _add_grid_flags(parser: argparse.ArgumentParser, *, methods: str | None, flows: bool,
@@ -81,26 +84,31 @@ def _add_grid_flags(parser: argparse.ArgumentParser, *, methods: str | None, flo
     """The flags of a grid of runs, shared by compare, reproduce and sweep."""
     if net:
         parser.add_argument("--net", type=Path, help="your own single-intersection SUMO net "
-                            "for every run (default: the generated junction)")
+                            "for every run " + flag_spec("", NET_RANGE, "the generated junction"))
     if methods is not None:
         parser.add_argument("--methods", required=not methods, default=methods or None,
-                            help="comma-separated method names"
-                            + (f" (default {methods})" if methods else ""))
+                            help="comma-separated method names "
+                            + flag_spec("", "the methods listed below", methods or None))
     if flows:
         parser.add_argument("--flows", default=DEFAULT_FLOWS,
-                            help=f"comma-separated flows [veh/lane/h] (default {DEFAULT_FLOWS})")
+                            help="comma-separated flows "
+                            + flag_spec("veh/lane/h", "each in (0, 3600]", DEFAULT_FLOWS))
     if shares is not None:
         parser.add_argument("--hv-shares", "--hv-share", dest="hv_shares", default=shares,
-                            help=f"comma-separated HV shares, each in [0, 1] (default {shares})")
+                            help="comma-separated HV shares "
+                            + flag_spec("", "each in [0, 1]", shares))
     parser.add_argument("--seeds", type=int, default=3,
-                        help="seeds 1..N per method and flow (default 3)")
+                        help="seeds 1..N per method and flow " + flag_spec("", ">= 1", 3))
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="CPUs of the local Ray cluster (default: all)")
-    parser.add_argument("--address", help="host:port of an existing Ray cluster to join")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+                        help="CPUs of the local Ray cluster "
+                        + flag_spec("", ">= 1", f"all, {os.cpu_count() or 1} here"))
+    parser.add_argument("--address", help="an existing Ray cluster to join "
+                        + flag_spec("", "host:port of a Ray head", "a local cluster"))
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bars " + flag_spec("", "on/off", "off"))
     parser.add_argument("--checkpoint", action="append", default=[], metavar="METHOD=PATH",
                         help="policy of a learned method instead of the shipped one "
-                        "(repeatable)")
+                        "(repeatable) " + flag_spec("", "METHOD=PATH of a policy file", "shipped"))
     add_arguments(parser, RunConfig, ["duration", "warmup", "step_length", "deadlock_after"])
     _add_set(parser)
 
@@ -115,17 +123,23 @@ def _parser() -> argparse.ArgumentParser:
     sc = sub.add_parser("scenario", help="scenario files")
     sc_sub = sc.add_subparsers(dest="action", required=True, parser_class=_Parser)
     build = sc_sub.add_parser("build", help="write net, routes and a sumocfg sumo-gui can open")
-    build.add_argument("--out", type=Path, required=True, help="folder to write into")
-    build.add_argument("--net", type=Path, help="your own single-intersection SUMO net")
+    build.add_argument("--out", type=Path, required=True,
+                       help="folder to write into " + flag_spec("", OUT_RANGE, None))
+    build.add_argument("--net", type=Path, help="your own single-intersection SUMO net "
+                       + flag_spec("", NET_RANGE, "the generated junction"))
     add_arguments(build, ScenarioConfig, SCENARIO_FLAGS)
     add_arguments(build, RunConfig, ["duration", "warmup", "step_length", "seed"])
 
     ev = sub.add_parser("evaluate", help="run one method on the scenario and print its metrics")
-    ev.add_argument("--out", type=Path, required=True, help="folder for results")
-    ev.add_argument("--net", type=Path, help="your own single-intersection SUMO net")
-    ev.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (TraCI)")
-    ev.add_argument("--checkpoint", help="policy of a learned method (harl, sac): a best.pt, "
-                    "policy.pt or checkpoints/last.pt of `harl-aim train` (default: shipped)")
+    ev.add_argument("--out", type=Path, required=True,
+                    help="folder for results " + flag_spec("", OUT_RANGE, None))
+    ev.add_argument("--net", type=Path, help="your own single-intersection SUMO net "
+                    + flag_spec("", NET_RANGE, "the generated junction"))
+    ev.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (TraCI) "
+                    + flag_spec("", "on/off (needs a display)", "off"))
+    ev.add_argument("--checkpoint", help="policy of a learned method (harl, sac, harl-shield) "
+                    + flag_spec("", "a best.pt, policy.pt or checkpoints/last.pt of "
+                                "`harl-aim train`", "the shipped policy"))
     add_arguments(ev, RunConfig, ["method", "duration", "warmup", "step_length", "seed",
                                   "window_start", "deadlock_after"])
     add_arguments(ev, ScenarioConfig, SCENARIO_FLAGS)
@@ -133,48 +147,60 @@ def _parser() -> argparse.ArgumentParser:
     ev.epilog = "methods: " + ", ".join(sorted(CONTROLLERS))
 
     cp = sub.add_parser("compare", help="every method x flow x seed on Ray, one table per flow")
-    cp.add_argument("--out", type=Path, required=True, help="folder for runs and tables")
+    cp.add_argument("--out", type=Path, required=True,
+                    help="folder for runs and tables " + flag_spec("", OUT_RANGE, None))
     _add_grid_flags(cp, methods="", flows=True, shares=None)
     add_arguments(cp, ScenarioConfig, [f for f in SCENARIO_FLAGS if f != "flow"])
     cp.epilog = "methods: " + ", ".join(sorted(CONTROLLERS))
 
     tr = sub.add_parser("train", help="train a learned method (harl or sac) on SUMO episodes")
-    tr.add_argument("--out", type=Path, required=True, help="folder for checkpoints and logs")
+    tr.add_argument("--out", type=Path, required=True,
+                    help="folder for checkpoints and logs " + flag_spec("", OUT_RANGE, None))
     tr.add_argument("--resume", action="store_true",
-                    help="continue from OUT/checkpoints/last.pt (same flags, more --epochs ok)")
-    tr.add_argument("--no-progress", action="store_true", help="one line per epoch, no bar")
+                    help="continue from OUT/checkpoints/last.pt (same flags, more --epochs ok) "
+                    + flag_spec("", "on/off", "off"))
+    tr.add_argument("--no-progress", action="store_true",
+                    help="one line per epoch, no bar " + flag_spec("", "on/off", "off"))
     tr.add_argument("--workers", type=int, default=0,
                     help="simulation workers on Ray, each on a CPU of its own, while this "
                     "process learns; 0: the episodes run in this process, deterministic "
-                    "(default 0, at most 256)")
-    tr.add_argument("--address", help="host:port of an existing Ray cluster for the workers")
+                    + flag_spec("", "[0, 256]", 0))
+    tr.add_argument("--address", help="an existing Ray cluster for the workers "
+                    + flag_spec("", "host:port of a Ray head", "a local cluster"))
     tr.add_argument("--net", type=Path, help="your own single-intersection SUMO net to train "
-                    "on (its policy then runs on that net only)")
+                    "on (its policy then runs on that net only) "
+                    + flag_spec("", NET_RANGE, "the generated junction"))
     tr.add_argument("--device", default="cpu",
-                    help="where the networks learn: cpu, or cuda[:N] for a GPU (needs a CUDA "
-                    "build of torch) (default cpu)")
+                    help="where the networks learn (a GPU needs a CUDA build of torch) "
+                    + flag_spec("", "cpu, cuda, cuda:N", "cpu"))
     add_arguments(tr, TrainConfig, [f.name for f in dataclasses.fields(TrainConfig)])
     add_arguments(tr, SACConfig, [f.name for f in dataclasses.fields(SACConfig)])
     add_arguments(tr, ScenarioConfig, SCENARIO_FLAGS)
 
     rp = sub.add_parser("reproduce", help="the paper's Tables 4-6 and figures: every method x "
                         "flow x seed on Ray, ours beside the paper's")
-    rp.add_argument("--out", type=Path, required=True, help="folder for runs, tables and plots")
+    rp.add_argument("--out", type=Path, required=True,
+                    help="folder for runs, tables and plots " + flag_spec("", OUT_RANGE, None))
     mode = rp.add_mutually_exclusive_group()
     mode.add_argument("--pretrained", action="store_true",
-                      help="evaluate the shipped harl and sac policies (the default)")
+                      help="evaluate the shipped harl and sac policies "
+                      + flag_spec("", "on/off", "on unless --train"))
     mode.add_argument("--train", action="store_true", help="train harl and sac first "
-                      "(OUT/train/METHOD, resumable), then evaluate those policies")
+                      "(OUT/train/METHOD, resumable), then evaluate those policies "
+                      + flag_spec("", "on/off", "off"))
     _add_grid_flags(rp, methods=None, flows=True, shares="0.8,0.2", net=False)
     rp.add_argument("--train-flow", type=float, default=900.0,
-                    help="flow the policies are trained at with --train [veh/lane/h]")
+                    help="flow the policies are trained at with --train "
+                    + flag_spec("veh/lane/h", "(0, 3600]", 900))
     add_arguments(rp, TrainConfig, ["epochs", "episode_length"])
     rp.epilog = "methods: " + ", ".join(REPRODUCED) + "; HV share 0.8 is the paper's literal " \
         "reading, 0.2 the other (a CAV share of 0.8)"
 
     sw = sub.add_parser("sweep", help="methods against the share of HVs at one flow, and a plot")
-    sw.add_argument("--out", type=Path, required=True, help="folder for runs, tables and plot")
-    sw.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h] (default 900)")
+    sw.add_argument("--out", type=Path, required=True,
+                    help="folder for runs, tables and plot " + flag_spec("", OUT_RANGE, None))
+    sw.add_argument("--flow", type=float, default=900.0, help="arrival rate on each incoming "
+                    "lane " + flag_spec("veh/lane/h", "(0, 3600]", 900))
     _add_grid_flags(sw, methods=",".join(REPRODUCED), flows=False, shares="0,0.2,0.5,0.8,1")
 
     co = sub.add_parser("collisions", help="what collided in runs of evaluate or compare: "
@@ -184,7 +210,8 @@ def _parser() -> argparse.ArgumentParser:
 
     pt = sub.add_parser("plot-training", help="training curves of `harl-aim train` folders")
     pt.add_argument("runs", type=Path, nargs="+", help="folders written by `harl-aim train`")
-    pt.add_argument("--out", type=Path, required=True, help="image file (.png, .pdf, .svg)")
+    pt.add_argument("--out", type=Path, required=True,
+                    help="image file " + flag_spec("", "a .png, .pdf or .svg path", None))
     return p
 
 

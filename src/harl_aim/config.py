@@ -19,12 +19,37 @@ _OPS = {"gt": (">", lambda v, b: v > b), "ge": (">=", lambda v, b: v >= b),
         "lt": ("<", lambda v, b: v < b), "le": ("<=", lambda v, b: v <= b)}
 
 
-def param(default: Any, help: str, unit: str = "", **bounds: float) -> Any:
-    """A config field: default, one-line help, unit, and bounds given as gt/ge/lt/le."""
+def param(default: Any, help: str, unit: str = "", allowed: str = "", **bounds: float) -> Any:
+    """A config field: default, one-line help, unit, and bounds given as gt/ge/lt/le;
+    `allowed` says in words what a field without bounds takes (e.g. its choices)."""
     unknown = set(bounds) - set(_OPS)
     if unknown:
         raise TypeError(f"unknown bound(s) {sorted(unknown)}")
-    return dataclasses.field(default=default, metadata={"help": help, "unit": unit, **bounds})
+    return dataclasses.field(default=default, metadata={"help": help, "unit": unit,
+                                                        "allowed": allowed, **bounds})
+
+
+def flag_spec(unit: str, allowed: str, default: Any) -> str:
+    """The end of every flag's help: unit (or none), range and default, in one form that
+    `harl-aim CMD --help` shows and a test checks."""
+    shown = "none" if default is None or default == "" else default
+    return f"({'unit ' + unit if unit else 'no unit'}; range {allowed}; default {shown})"
+
+
+def allowed_range(f: dataclasses.Field) -> str:
+    """A field's range in words: its bounds, its `allowed` text, or its type."""
+    meta = f.metadata
+    lo = next((k for k in ("ge", "gt") if k in meta), None)
+    hi = next((k for k in ("le", "lt") if k in meta), None)
+    if lo and hi:
+        return (f"{'[' if lo == 'ge' else '('}{meta[lo]:g}, {meta[hi]:g}"
+                f"{']' if hi == 'le' else ')'}")
+    if lo or hi:
+        key = lo or hi
+        return f"{_OPS[key][0]} {meta[key]:g}"
+    if meta.get("allowed"):
+        return meta["allowed"]
+    return {float: "any number", int: "any integer"}.get(type(f.default), "text")
 
 
 def flag_name(name: str) -> str:
@@ -110,15 +135,16 @@ _KIND_NAMES = {float: "a number", int: "an integer", str: "text"}
 
 
 def add_arguments(parser: argparse.ArgumentParser, cls: type, only: list[str]) -> None:
-    """Add one flag per named field of `cls`, typed from its default, help with unit and default."""
+    """Add one flag per named field of `cls`, typed from its default, its help ending in its
+    unit, range and default (`flag_spec`)."""
     by_name = {f.name: f for f in dataclasses.fields(cls)}
     for name in only:
         f = by_name[name]
-        unit = f" [{f.metadata['unit']}]" if f.metadata.get("unit") else ""
         kind = type(f.default)
+        spec = flag_spec(f.metadata.get("unit", ""), allowed_range(f), f.default)
         parser.add_argument(flag_name(name), dest=name, type=kind, default=None,
                             metavar=kind.__name__.upper(),
-                            help=f"{f.metadata['help']}{unit} (default {f.default})")
+                            help=f"{f.metadata['help']} {spec}".replace("%", "%%"))
 
 
 def from_args(cls: type[T], ns: argparse.Namespace, base: T | None = None) -> T:

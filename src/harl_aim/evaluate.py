@@ -25,7 +25,7 @@ from harl_aim.sim.snapshot import Snapshot
 class RunConfig:
     """How long and how one run is simulated and measured."""
 
-    method: str = param("fixed-time", "controller name (see `harl-aim evaluate --help`)")
+    method: str = param("fixed-time", "controller name", allowed="a method listed below")
     duration: float = param(3600.0, "measured simulated time, after the warm-up", "s",
                             gt=0, le=86400)
     warmup: float = param(300.0, "simulated time before measuring starts", "s", ge=0, le=86400)

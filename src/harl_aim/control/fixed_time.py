@@ -29,7 +29,7 @@ class FixedTimeConfig:
     cycle: float = param(120.0, "cycle length, every phase once", "s", gt=0)
     yellow: float = param(3.0, "yellow after each green", "s", ge=0)
     all_red: float = param(2.0, "all-red clearance after each yellow", "s", ge=0)
-    phase_plan: str = param("two-phase", f"phase plan, one of {', '.join(PHASE_PLANS)}")
+    phase_plan: str = param("two-phase", "phase plan", allowed=", ".join(PHASE_PLANS))
 
     def __post_init__(self) -> None:
         check_fields(self)

@@ -56,7 +56,8 @@ class ShieldConfig(AIMConfig):
     request_period: float = param(0.5, "a refused vehicle asks again after this time", "s",
                                   gt=0)
     hvs: str = param("lights", "how HVs cross: 'lights' (a virtual traffic light, as under "
-                     "reservation) or 'right-of-way' (SUMO's priority rules, as under harl)")
+                     "reservation) or 'right-of-way' (SUMO's priority rules, as under harl)",
+                     allowed="lights, right-of-way")
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -25,9 +25,11 @@ class SACConfig:
     twin_q: int = param(1, "two Q networks and their minimum (1) or one (0)", "", ge=0, le=1)
     hidden: int = param(128, "units of each of the two hidden layers (the paper gives none; "
                         "chosen by measurement, docs/design.md)", "", ge=1)
-    precision: str = param("auto", "the updates' matrix products: float32, bfloat16 (weights "
-                           "and optimizer stay float32), or auto (bfloat16 where the CPU has "
-                           "bfloat16 units: AMX or AVX-512 BF16)")
+    precision: str = param("auto", "the updates' products over the observations (the first "
+                           "layers): float32, bfloat16 (weights, other layers and optimizer "
+                           "stay float32), or auto (bfloat16 where the CPU has bfloat16 units: "
+                           "AMX or AVX-512 BF16)",
+                           allowed="auto, float32, bfloat16")
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -40,7 +42,8 @@ class SACConfig:
 class TrainConfig:
     """How a learned method is trained (the SAC settings are in SACConfig)."""
 
-    method: str = param("harl", "harl (four agents) or sac (the single-level baseline)")
+    method: str = param("harl", "harl (four agents) or sac (the single-level baseline)",
+                        allowed="harl, sac")
     epochs: int = param(10, "epochs to train in all (the paper's N_epoch is 100)", "", ge=1,
                         le=100_000)
     episode_length: float = param(600.0, "controlled simulated time of one epoch", "s", gt=0,
@@ -56,10 +59,10 @@ class TrainConfig:
                       lt=2**31)
     control_zone: float = param(CONTROL_ZONE_M, "length of the optimization area before the "
                                 "stop line", "m", gt=0)
-    mix_flows: str = param("", "comma-separated flows to train over, one per episode in turn "
-                       "[veh/lane/h] (default: --flow alone)")
-    mix_hv_shares: str = param("", "comma-separated HV shares to train over, each with every flow "
-                           "in turn (default: --hv-share alone)")
+    mix_flows: str = param("", "comma-separated flows to train over, one per episode in turn; "
+                           "none: --flow alone", "veh/lane/h", allowed="each in (0, 3600]")
+    mix_hv_shares: str = param("", "comma-separated HV shares to train over, each with every "
+                               "flow in turn; none: --hv-share alone", allowed="each in [0, 1]")
 
     def __post_init__(self) -> None:
         check_fields(self)
