@@ -28,6 +28,8 @@ def harl_aim(*args: str) -> subprocess.CompletedProcess:
     (["--flow", "lots"], "argument --flow: invalid float value: 'lots'"),
     (["--net", "pyproject.toml", "--lane-width", "3"],
      "--lane-width shape(s) the generated junction and do(es) not apply with --net"),
+    (["--demand", "d.csv", "--flow", "900"], "--flow and --demand both set the arrivals"),
+    (["--demand", "no/such.csv"], "demand file not found: no/such.csv"),
 ])
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path, args, says):
     out = tmp_path / "out"
@@ -172,6 +174,21 @@ def test_scenario_build_and_evaluate_on_a_users_net(tmp_path):
                     "60", "--warmup", "30", "--out", str(tmp_path / "ev"))
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "ev" / "metrics.json").read_text())["vehicles_measured"] > 0
+
+
+@pytest.mark.sumo
+def test_evaluate_with_a_demand_file(tmp_path):
+    demand = tmp_path / "demand.csv"
+    demand.write_text("from,to,flow\nW2C,C2E,1200\nN2C,C2W,300\n")
+    out = tmp_path / "ev"
+    proc = harl_aim("evaluate", "--method", "reservation", "--demand", str(demand),
+                    "--duration", "120", "--warmup", "30", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert f"at demand {demand}" in proc.stdout
+    config = json.loads((out / "config.json").read_text())
+    assert config["demand"].startswith(f"{demand} (sha256 ")
+    rows = (out / "vehicles.csv").read_text().splitlines()
+    assert len(rows) > 20
 
 
 @pytest.mark.sumo

@@ -42,3 +42,55 @@ def test_demand_invariants(default_scenario, flow, hv, turn, seed):
     for lane, (movements, p) in lane_choices(net, turn).items():
         assert np.isclose(p.sum(), 1.0)
         assert all(net.movements[m].from_lane == lane for m in movements)
+
+
+DEMAND_CSV = """from,to,flow,hv_share
+W2C,C2E,900,
+W2C,C2N,100,0.0
+N2C,C2S,300,1.0
+S2C,C2W,0,
+"""
+
+
+def test_a_demand_file_gives_each_turn_its_own_flow(default_scenario, tmp_path):
+    from harl_aim.scenario.demand import file_demand, read_demand_file
+
+    path = tmp_path / "demand.csv"
+    path.write_text(DEMAND_CSV)
+    net, hours = default_scenario.net, 20.0
+    d = file_demand(net, read_demand_file(path), hv_share=0.5, end_time=hours * 3600, seed=3)
+    turn: dict[tuple[str, str], list[int]] = {}
+    for m in net.movements:
+        turn.setdefault((m.from_edge, m.to_edge), []).append(m.index)
+    on = {key: np.isin(d.movement, turn[key]) for key in turn}
+    for key, flow in {("W2C", "C2E"): 900, ("W2C", "C2N"): 100, ("N2C", "C2S"): 300}.items():
+        count = int(on[key].sum())
+        assert abs(count - flow * hours) < 4 * np.sqrt(flow * hours), (key, count)
+    # the turns not asked for, and the one at flow 0, get no vehicle
+    assert on["W2C", "C2E"].sum() + on["W2C", "C2N"].sum() + on["N2C", "C2S"].sum() == len(d)
+    # a turn of two lanes shares its arrivals between them
+    lanes = [int((d.movement == m).sum()) for m in turn["W2C", "C2E"]]
+    assert len(lanes) == 2 and abs(lanes[0] - lanes[1]) < 4 * np.sqrt(900 * hours)
+    # hv_share per row, else the run's
+    assert not d.is_hv[on["W2C", "C2N"]].any() and d.is_hv[on["N2C", "C2S"]].all()
+    assert abs(d.is_hv[on["W2C", "C2E"]].mean() - 0.5) < 0.03
+    assert np.all(np.diff(d.depart) >= 0)
+
+
+@pytest.mark.parametrize(("text", "says"), [
+    ("a,b\n1,2\n", "needs a header with columns from, to, flow"),
+    ("from,to,flow\nW2C,C2E,lots\n", "line 2: flow and hv_share must be numbers"),
+    ("from,to,flow\nW2C,C2E,-1\n", "line 2: flow must be in [0, 10000] veh/h"),
+    ("from,to,flow\nW2C,C2E,1\nW2C,C2E,2\n", "line 3: the turn W2C -> C2E is given twice"),
+    ("from,to,flow\nW2C,C2W,100\n", "turn W2C -> C2W is not a turn of this net"),
+    ("from,to,flow\nW2C,C2E,0\n", "asks for no vehicles"),
+])
+def test_bad_demand_files_are_one_line(default_scenario, tmp_path, text, says):
+    from harl_aim.errors import UsageError
+    from harl_aim.scenario.demand import file_demand, read_demand_file
+
+    path = tmp_path / "demand.csv"
+    path.write_text(text)
+    with pytest.raises(UsageError) as err:
+        file_demand(default_scenario.net, read_demand_file(path), 0.5, 600.0, 1)
+    assert says in str(err.value) and "\n" not in str(err.value)

@@ -70,6 +70,22 @@ def check_out(out: Path) -> None:
                          f"({exc.strerror or exc})") from None
 
 
+def _add_demand(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--demand", type=Path, help="your own flows per turn instead of "
+                        "--flow on every lane: a CSV with columns from,to,flow [veh/h] and "
+                        "optionally hv_share (docs/metrics.md, 'Demand files') "
+                        + flag_spec("", "a CSV file", "Poisson arrivals at --flow"))
+
+
+def _check_demand_flags(ns: argparse.Namespace) -> None:
+    given = [name for name in ("flow", "turn_share", "mix_flows")
+             if getattr(ns, name, None) not in (None, "")]
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise UsageError(f"{flags} and --demand both set the arrivals; the demand file gives "
+                         "each turn's flow (use --hv-share for the rows without hv_share)")
+
+
 def _add_set(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="set", action="append", default=[],
                         metavar="PREFIX.KEY=VALUE",
@@ -127,6 +143,7 @@ def _parser() -> argparse.ArgumentParser:
                        help="folder to write into " + flag_spec("", OUT_RANGE, None))
     build.add_argument("--net", type=Path, help="your own single-intersection SUMO net "
                        + flag_spec("", NET_RANGE, "the generated junction"))
+    _add_demand(build)
     add_arguments(build, ScenarioConfig, SCENARIO_FLAGS)
     add_arguments(build, RunConfig, ["duration", "warmup", "step_length", "seed"])
 
@@ -135,6 +152,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="folder for results " + flag_spec("", OUT_RANGE, None))
     ev.add_argument("--net", type=Path, help="your own single-intersection SUMO net "
                     + flag_spec("", NET_RANGE, "the generated junction"))
+    _add_demand(ev)
     ev.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (TraCI) "
                     + flag_spec("", "on/off (needs a display)", "off"))
     ev.add_argument("--checkpoint", help="policy of a learned method (harl, sac, harl-shield) "
@@ -170,6 +188,7 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--net", type=Path, help="your own single-intersection SUMO net to train "
                     "on (its policy then runs on that net only) "
                     + flag_spec("", NET_RANGE, "the generated junction"))
+    _add_demand(tr)
     tr.add_argument("--device", default="cpu",
                     help="where the networks learn (a GPU needs a CUDA build of torch) "
                     + flag_spec("", "cpu, cuda, cuda:N", "cpu"))
@@ -261,7 +280,7 @@ def _cmd_scenario_build(ns: argparse.Namespace) -> None:
     run = from_args(RunConfig, ns)
     cfg = from_args(ScenarioConfig, ns)
     sc = build_scenario(cfg, ns.out, end_time=run.end_time, seed=run.seed,
-                        step_length=run.step_length, net_file=ns.net)
+                        step_length=run.step_length, net_file=ns.net, demand_file=ns.demand)
     print(f"net:       {sc.net.path}\nroutes:    {sc.folder / 'routes.rou.xml'} "
           f"({len(sc.demand)} vehicles)\nsumocfg:   {sc.sumocfg}  (sumo-gui -c {sc.sumocfg})\n"
           f"signalized: {sc.sumocfg_signalized}\nmovements: {len(sc.net.movements)}, "
@@ -282,8 +301,9 @@ def _cmd_evaluate(ns: argparse.Namespace) -> None:
         check_gui()
     started = time.perf_counter()
     summary = evaluate(run, cfg, ns.out, gui=ns.gui, net_file=ns.net, checkpoint=ns.checkpoint,
-                       settings=settings)
-    print(f"{run.method} at {cfg.flow:g} veh/lane/h, HV share {cfg.hv_share:g}, "
+                       settings=settings, demand_file=ns.demand)
+    arrivals = f"demand {ns.demand}" if ns.demand else f"{cfg.flow:g} veh/lane/h"
+    print(f"{run.method} at {arrivals}, HV share {cfg.hv_share:g}, "
           f"{run.duration:g} s measured after {run.warmup:g} s warm-up, seed {run.seed} "
           f"({time.perf_counter() - started:.1f} s wall)")
     print(markdown_table([(run.method, summary)]))
@@ -388,7 +408,8 @@ def _cmd_train(ns: argparse.Namespace) -> None:
     started = time.perf_counter()
     trainer = train(cfg, from_args(ScenarioConfig, ns), from_args(SACConfig, ns), ns.out,
                     resume=ns.resume, progress=not ns.no_progress, workers=ns.workers,
-                    address=ns.address, device=ns.device, net_file=ns.net)
+                    address=ns.address, device=ns.device, net_file=ns.net,
+                    demand_file=ns.demand)
     best = trainer.best or {}
     print(f"{cfg.method}: {trainer.epoch} epochs ({trainer.decisions * LOWER_DT:.0f} s "
           f"simulated in all) in {time.perf_counter() - started:.0f} s wall this call")
@@ -406,6 +427,8 @@ def main(argv: list[str] | None = None) -> int:
             check_out(ns.out)
         if getattr(ns, "net", None) is not None:
             _check_net_flags(ns)
+        if getattr(ns, "demand", None) is not None:
+            _check_demand_flags(ns)
         if ns.command == "scenario":
             _cmd_scenario_build(ns)
         elif ns.command == "evaluate":

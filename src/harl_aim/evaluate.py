@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,15 @@ class RunConfig:
     @property
     def end_time(self) -> float:
         return self.warmup + self.duration
+
+
+def demand_identity(demand_file: Path | None) -> str:
+    """What config.json records of the demand: the file and a digest of its content, or the
+    uniform Poisson arrivals of --flow and --turn-share."""
+    if demand_file is None:
+        return "poisson"
+    digest = hashlib.sha256(Path(demand_file).read_bytes()).hexdigest()[:16]
+    return f"{demand_file} (sha256 {digest})"
 
 
 def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
@@ -87,18 +97,20 @@ def control_step(sim: Simulation, controller: Controller, rec: Recorder) -> Snap
 def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
              net_file: Path | None = None, checkpoint: str | None = None,
              settings: dict[str, dict[str, str]] | None = None,
-             trace: Trace | None = None) -> Summary:
+             trace: Trace | None = None, demand_file: Path | None = None) -> Summary:
     """Evaluate one method once and write vehicles.csv, collisions.csv, metrics.json and
     config.json to `out`;
     `checkpoint` is the policy of a learned method (default: the shipped one), `settings` the
-    controller's `--set` values; with a `trace`, also trace.csv."""
+    controller's `--set` values, `demand_file` a user's flows per turn; with a `trace`, also
+    trace.csv."""
     # an unknown name, a bad setting or an unreadable policy fails before anything is written
     controller = make_controller(run.method, checkpoint, settings)
     out = Path(out)
     fresh = not out.exists()
     try:
         scenario = build_scenario(scenario_cfg, out / "scenario", end_time=run.end_time,
-                                  seed=run.seed, step_length=run.step_length, net_file=net_file)
+                                  seed=run.seed, step_length=run.step_length, net_file=net_file,
+                                  demand_file=demand_file)
         rec = run_scenario(scenario, controller, run, gui=gui, trace=trace)
     except BaseException:
         if fresh:  # a run refused or stopped before its results: leave nothing behind
@@ -115,7 +127,8 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
     atomic_write_json(out / "config.json", {
         "run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
         "vehicles": dataclasses.asdict(scenario.vehicles),
-        "net": str(net_file) if net_file else "generated", "controller": controller.settings(),
+        "net": str(net_file) if net_file else "generated", "demand": demand_identity(demand_file),
+        "controller": controller.settings(),
         **({"policy": policy} if (policy := policy_identity(run.method, checkpoint)) else {})})
     atomic_write_json(out / "metrics.json", {"method": run.method, **summary_dict(summary),
                                              **controller.report()})

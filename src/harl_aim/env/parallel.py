@@ -37,9 +37,10 @@ class IntersectionEnv(ParallelEnv):
     def __init__(self, flow: float = 900.0, hv_share: float = 0.8, episode_length: float = 300.0,
                  warmup: float = 30.0, control_zone: float = CONTROL_ZONE_M, seed: int = 1,
                  backend: str | None = None, net: str | Path | None = None,
-                 **scenario_options: float) -> None:
+                 demand: str | Path | None = None, **scenario_options: float) -> None:
         self.config = ScenarioConfig(flow=flow, hv_share=hv_share, **scenario_options)
         self.net_file = Path(net) if net is not None else None
+        self.demand_file = Path(demand) if demand is not None else None
         self.decision = DecisionConfig(control_zone=control_zone)
         self.episode_length, self.warmup = episode_length, warmup
         self.default_seed = seed
@@ -71,7 +72,8 @@ class IntersectionEnv(ParallelEnv):
     def _build(self, seed: int) -> None:
         end = self.warmup + self.episode_length
         scenario = build_scenario(self.config, self._folder / f"seed{seed}", end_time=end + 1.0,
-                                  seed=seed, net_file=self.net_file)
+                                  seed=seed, net_file=self.net_file,
+                                  demand_file=self.demand_file)
         self.process = SingleLevelProcess(scenario, self.decision, end_time=end)
         self._obs_dim = self.process.obs_dims()[SINGLE]
         self._bounds = self.process.action_bounds(SINGLE)

@@ -65,6 +65,7 @@ def is_complete(spec: RunSpec) -> bool:
             and config.get("scenario") == dataclasses.asdict(spec.scenario)
             and config.get("policy") == policy_identity(spec.method, spec.checkpoint)
             and config.get("net") == (str(spec.net) if spec.net else "generated")
+            and config.get("demand", "poisson") == "poisson"
             and config.get("controller") == controller_settings(
                 spec.method, spec.checkpoint, json.dumps(spec.settings, sort_keys=True))
             and (spec.folder / "vehicles.csv").is_file()

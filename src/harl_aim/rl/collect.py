@@ -95,10 +95,12 @@ class Collector:
     copy in a worker, which `set_weights` keeps up to date."""
 
     def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig, actor: GroupActor,
-                 folder: Path | None = None, net_file: Path | None = None) -> None:
-        """`net_file`: a user's single-intersection net instead of the generated one."""
+                 folder: Path | None = None, net_file: Path | None = None,
+                 demand_file: Path | None = None) -> None:
+        """`net_file`: a user's single-intersection net instead of the generated one;
+        `demand_file`: a user's flows per turn instead of Poisson arrivals at the flow."""
         self.cfg, self.scenario_cfg, self.actor = cfg, scenario_cfg, actor
-        self.net_file = net_file
+        self.net_file, self.demand_file = net_file, demand_file
         self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="harl-collect-"))
         self.process_class = learned_method(cfg.method)
         self.agents = self.process_class.agents
@@ -118,6 +120,7 @@ class Collector:
             self.scenario = build_scenario(self.cfg.episode_scenario(self.scenario_cfg, episode),
                                            self.folder / "scenario",
                                            end_time=end + 1.0, net_file=self.net_file,
+                                           demand_file=self.demand_file,
                                            seed=self.cfg.seed * 1000 + episode)
             self.episode = episode
         return self.scenario

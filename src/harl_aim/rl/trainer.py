@@ -69,15 +69,17 @@ class Trainer:
     def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig,
                  sac_cfg: SACConfig, out: Path, workers: int = 0,
                  address: str | None = None, device: str = "cpu",
-                 net_file: Path | None = None) -> None:
+                 net_file: Path | None = None, demand_file: Path | None = None) -> None:
         self.cfg, self.scenario_cfg, self.sac_cfg, self.out = cfg, scenario_cfg, sac_cfg, out
         self.net_file = Path(net_file) if net_file else None
+        self.demand_file = Path(demand_file) if demand_file else None
         self.workers, self.address = workers, address
         if workers and not address:  # the learner takes the cores the local workers leave
             torch.set_num_threads(max(1, (os.cpu_count() or 1) - workers))
         self.process_class = learned_method(cfg.method)
         self.agents_of = self.process_class.agents
-        self.local = Collector(cfg, scenario_cfg, None, folder=out, net_file=net_file)
+        self.local = Collector(cfg, scenario_cfg, None, folder=out, net_file=self.net_file,
+                               demand_file=self.demand_file)
         self.scenario = self.local.scenario_of(1)
         process = self.local.process(self.scenario)
         self.obs_dims = process.obs_dims()
@@ -111,9 +113,12 @@ class Trainer:
     def settings(self) -> dict[str, Any]:
         train = dataclasses.asdict(self.cfg)
         train.pop("epochs")  # a resumed run may train for more epochs
-        net = None if self.net_file is None else \
-            hashlib.sha256(self.net_file.read_bytes()).hexdigest()[:16]
-        return {"train": train, "scenario": {**dataclasses.asdict(self.scenario_cfg), "net": net},
+        def digest(path: Path | None) -> str | None:
+            return None if path is None else hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+        return {"train": train, "scenario": {**dataclasses.asdict(self.scenario_cfg),
+                                             "net": digest(self.net_file),
+                                             "demand": digest(self.demand_file)},
                 "sac": dataclasses.asdict(self.sac_cfg)}
 
     def updates(self) -> int:
@@ -318,24 +323,29 @@ def start_pool(trainer: Trainer, workers: int, address: str | None) -> list[Any]
     ray = init_ray(workers, address)
     remote = ray.remote(num_cpus=1, max_restarts=0)(RemoteCollector)
     actor = copy.deepcopy(trainer.learner.actor).cpu()  # the workers act on their CPU
-    net = trainer.net_file.read_bytes() if trainer.net_file else None
-    return [remote.remote(trainer.cfg, trainer.scenario_cfg, actor, net)
+    files = {name: path.read_bytes() for name, path in
+             (("net", trainer.net_file), ("demand", trainer.demand_file)) if path is not None}
+    return [remote.remote(trainer.cfg, trainer.scenario_cfg, actor, files)
             for _ in range(workers)]
 
 
 class RemoteCollector(Collector):
     """A `Collector` in a Ray worker: its own scratch folder, its own copy of the actors and of
-    the user's net (`net`: the file's bytes; the worker may be on another machine)."""
+    the user's files (`files`: "net" and "demand" bytes; the worker may be on another
+    machine)."""
 
     def __init__(self, cfg: TrainConfig, scenario_cfg: ScenarioConfig, actor: Any,
-                 net: bytes | None) -> None:
+                 files: dict[str, bytes]) -> None:
         # one thread: SUMO and the small forward passes gain nothing from more, and a second
         # busy-waiting OpenMP thread would slow the learner on the next core
         torch.set_num_threads(1)
         super().__init__(cfg, scenario_cfg, actor)
-        if net is not None:
+        if "net" in files:
             self.net_file = self.folder / "user.net.xml"
-            self.net_file.write_bytes(net)
+            self.net_file.write_bytes(files["net"])
+        if "demand" in files:
+            self.demand_file = self.folder / "demand.csv"
+            self.demand_file.write_bytes(files["demand"])
 
     def collect_with(self, weights: dict[str, torch.Tensor], decisions: int,
                      explore: bool) -> Chunk:
@@ -358,12 +368,13 @@ def history_csv(method: str, history: list[dict[str, float]]) -> str:
 def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, out: Path, *,
           resume: bool = False, progress: bool = True, workers: int = 0,
           address: str | None = None, device: str = "cpu",
-          net_file: Path | None = None) -> Trainer:
+          net_file: Path | None = None, demand_file: Path | None = None) -> Trainer:
     """Train to `cfg.epochs` epochs, writing after every epoch: checkpoints/last.pt (all state,
     for --resume), best.pt (the best epoch's policy), policy.pt (the last epoch's policy),
     train.csv and TensorBoard events under tb/. `workers`: simulation workers on Ray (0: the
     episodes run in this process), on the cluster at `address` if given; `device`: where the
-    networks learn (cpu, or cuda for a GPU); `net_file`: a user's net to train on."""
+    networks learn (cpu, or cuda for a GPU); `net_file`, `demand_file`: a user's net and
+    flows per turn to train on."""
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
@@ -375,7 +386,7 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
     if resume and not last.exists():
         raise UsageError(f"--resume: no checkpoint at {last}")
     trainer = Trainer(cfg, scenario_cfg, sac_cfg, out, workers=workers, address=address,
-                      device=device, net_file=net_file)
+                      device=device, net_file=net_file, demand_file=demand_file)
     if resume:
         trainer.load_state(checkpoint.load(last, cfg.method), last)
     steps = round(cfg.episode_length / LOWER_DT)

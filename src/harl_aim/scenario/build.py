@@ -13,7 +13,7 @@ import numpy as np
 
 from harl_aim.scenario.config import ScenarioConfig, VehicleSpec
 from harl_aim.scenario.conflicts import ConflictPoints, compute_conflict_points
-from harl_aim.scenario.demand import Demand, poisson_demand
+from harl_aim.scenario.demand import Demand, file_demand, poisson_demand, read_demand_file
 from harl_aim.scenario.files import sumo_options, write_routes, write_sumocfg
 from harl_aim.scenario.netfile import NetFile, read_net
 from harl_aim.scenario.network import build_network, signalized_twin
@@ -52,16 +52,20 @@ class Scenario:
 
 def build_scenario(cfg: ScenarioConfig, folder: Path, *, end_time: float, seed: int,
                    step_length: float = 0.1, net_file: Path | None = None,
-                   vehicles: VehicleSpec | None = None, demand: Demand | None = None) -> Scenario:
+                   vehicles: VehicleSpec | None = None, demand: Demand | None = None,
+                   demand_file: Path | None = None) -> Scenario:
     """Write every SUMO input of one run into `folder`.
 
     `net_file` replaces the generated intersection by a user's single-intersection net;
-    `demand` replaces the Poisson arrivals (tests use it to place single vehicles).
+    `demand_file` the uniform Poisson arrivals by a user's flows per turn (`cfg.flow` and
+    `cfg.turn_share` then do not apply); `demand` replaces both (tests use it to place single
+    vehicles).
     """
     vehicles = vehicles or VehicleSpec()
     folder = Path(folder)
     if net_file is not None:
         read_net(net_file)  # a bad file fails with its reason before anything is written
+    rows = read_demand_file(demand_file) if demand_file is not None else None
     folder.mkdir(parents=True, exist_ok=True)
     if net_file is None:
         net_path = build_network(cfg, folder)
@@ -75,7 +79,9 @@ def build_scenario(cfg: ScenarioConfig, folder: Path, *, end_time: float, seed: 
     if [(m.from_lane, m.to_lane) for m in net_tls.movements] != \
             [(m.from_lane, m.to_lane) for m in net.movements]:
         raise ValueError(f"netconvert changed the movements of {net_path} when adding a signal")
-    if demand is None:
+    if demand is None and rows is not None:
+        demand = file_demand(net, rows, cfg.hv_share, end_time, seed)
+    elif demand is None:
         demand = poisson_demand(net, cfg.flow, cfg.hv_share, cfg.turn_share, end_time, seed)
     routes = folder / "routes.rou.xml"
     write_routes(routes, net, demand, vehicles)
