@@ -45,3 +45,16 @@ def run_controller(tmp_path: Path):
         return sc, ctrl, rec, entered
 
     return run
+
+
+OWN_NETS = ("t-junction", "four-way-3", "five-arms", "traffic-light")
+"""Nets built with netconvert's defaults (turnarounds included), as a user would build them."""
+
+
+def own_net(name: str, folder: Path) -> Path:
+    from harl_aim.scenario.examples import five_arms, four_way, four_way_three_lanes, t_junction
+
+    build = {"t-junction": t_junction, "four-way-3": four_way_three_lanes,
+             "five-arms": five_arms,
+             "traffic-light": lambda f, **kw: four_way(f, junction="traffic_light", **kw)}[name]
+    return build(folder, turnarounds=True)

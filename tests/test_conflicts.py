@@ -5,7 +5,9 @@ import itertools
 import numpy as np
 import pytest
 
+from conftest import OWN_NETS, own_net
 from harl_aim.scenario.conflicts import CROSSING, MERGE, compute_conflict_points
+from harl_aim.scenario.netfile import read_net
 
 pytestmark = pytest.mark.sumo  # every test reads the netconvert-built default junction
 
@@ -51,16 +53,21 @@ def _dense(points: np.ndarray, step: float = 0.02) -> np.ndarray:
     return np.concatenate(out)
 
 
-def test_matches_brute_force_from_sumolib_shapes(default_scenario):
+@pytest.mark.parametrize("net_name", ["default", *OWN_NETS])
+def test_matches_brute_force_from_sumolib_shapes(default_scenario, tmp_path, net_name):
     """Resample every movement's internal-lane shapes (read with sumolib) every 2 cm and find
-    the places where two paths come within 5 cm: these must be exactly our conflict points."""
+    the places where two paths come within 5 cm: these must be exactly our conflict points.
+    On the default net and on nets built with netconvert's defaults (turnarounds, 3 lanes,
+    5 angled arms, a traffic light)."""
     import sumolib  # here, not at the top: the module is collected without SUMO too
 
-    net = sumolib.net.readNet(str(default_scenario.net.path), withInternal=True)
-    movements = default_scenario.net.movements
+    ours = default_scenario.net if net_name == "default" else \
+        read_net(own_net(net_name, tmp_path))
+    net = sumolib.net.readNet(str(ours.path), withInternal=True)
+    movements = ours.movements
     paths = [_dense(np.concatenate([np.array(net.getLane(lane).getShape())
                                     for lane in m.internal_lanes])) for m in movements]
-    cp = compute_conflict_points(default_scenario.net)
+    cp = compute_conflict_points(ours)
     found = []
     for i in range(len(movements)):
         for j in range(i + 1, len(movements)):

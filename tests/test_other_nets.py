@@ -1,9 +1,11 @@
-"""The reservation methods on nets other than the generated junction, built with netconvert
-as a user would: a T-junction and a 4-way junction with three incoming lanes per approach.
-Each runs with many HVs and without: no collision, no deadlock, traffic crosses."""
+"""The methods on nets other than the generated junction, built with netconvert as a user
+would: the reservation methods on a T-junction and a 4-way junction with three incoming lanes
+per approach, with many HVs and few: no collision, no deadlock, traffic crosses; and every
+rule-based method for 10 minutes on nets built with netconvert's defaults."""
 
 import pytest
 
+from conftest import OWN_NETS, own_net
 from harl_aim.control import make_controller
 from harl_aim.evaluate import RunConfig, run_scenario
 from harl_aim.metrics import summarize
@@ -30,3 +32,19 @@ def test_reservation_methods_cross_without_collisions(tmp_path, net, method, hv_
     assert summary.collisions == 0
     assert summary.deadlocked == 0
     assert summary.vehicles_measured > 50
+
+
+RULE_BASED = ("fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "reservation",
+              "sumo-priority")
+
+
+@pytest.mark.parametrize("net_name", OWN_NETS)
+def test_every_rule_based_method_runs_on_nets_with_netconvert_defaults(tmp_path, net_name):
+    net = own_net(net_name, tmp_path / "net")
+    for method in RULE_BASED:
+        run = RunConfig(method=method, duration=600.0, warmup=60.0, seed=2)
+        sc = build_scenario(ScenarioConfig(flow=450.0, hv_share=0.5), tmp_path / method,
+                            end_time=run.end_time, seed=run.seed, net_file=net)
+        summary = summarize(run_scenario(sc, make_controller(method), run), run.warmup,
+                            run.end_time)
+        assert summary.vehicles_measured > 50, (net_name, method)

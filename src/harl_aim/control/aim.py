@@ -709,7 +709,7 @@ class AIMController(Controller):
         first = first[np.concatenate([[True], np.diff(m[first]) != 0])] if len(first) else first
         green = np.zeros(len(self.path_length), dtype=bool)
         green[m[first]] = granted[first]
-        state = "".join("G" if green[mv] else "r" for mv in self.signal_links)
+        state = "".join("G" if mv >= 0 and green[mv] else "r" for mv in self.signal_links)
         signal = None if state == self._sent else state
         self._sent = state
         return Command(vehicles=k[drive], speeds=speeds, release=release, signal=signal)

@@ -39,7 +39,8 @@ class FixedTimeConfig:
 
 
 def phase_states(net: NetFile, signal_links: np.ndarray, plan: str) -> list[tuple[str, str, str]]:
-    """Per phase: its (green, yellow, red) link states; link l serves movement signal_links[l]."""
+    """Per phase: its (green, yellow, red) link states; link l serves movement signal_links[l]
+    (-1: no movement, always red)."""
     approach = np.array([net.incoming_edges.index(m.from_edge) for m in net.movements])
     is_left = np.array([m.is_left for m in net.movements])
     n = len(net.incoming_edges)
@@ -49,7 +50,7 @@ def phase_states(net: NetFile, signal_links: np.ndarray, plan: str) -> list[tupl
         groups, permissive = [(p,) for p in range(n)], np.zeros(len(is_left), dtype=bool)
     states = []
     for group in groups:
-        on = np.isin(approach[signal_links], group)
+        on = np.isin(approach[signal_links], group) & (signal_links >= 0)
         green = "".join(("g" if permissive[m] else "G") if s else "r"
                         for s, m in zip(on, signal_links))
         yellow = "".join("y" if s else "r" for s in on)

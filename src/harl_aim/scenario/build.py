@@ -16,7 +16,7 @@ from harl_aim.scenario.conflicts import ConflictPoints, compute_conflict_points
 from harl_aim.scenario.demand import Demand, file_demand, poisson_demand, read_demand_file
 from harl_aim.scenario.files import sumo_options, write_routes, write_sumocfg
 from harl_aim.scenario.netfile import NetFile, read_net
-from harl_aim.scenario.network import build_network, signalized_twin
+from harl_aim.scenario.network import build_network, signalized_twin, unsignalized
 
 
 @dataclass(frozen=True)
@@ -67,14 +67,21 @@ def build_scenario(cfg: ScenarioConfig, folder: Path, *, end_time: float, seed: 
         read_net(net_file)  # a bad file fails with its reason before anything is written
     rows = read_demand_file(demand_file) if demand_file is not None else None
     folder.mkdir(parents=True, exist_ok=True)
+    own_light = None
     if net_file is None:
         net_path = build_network(cfg, folder)
     else:
         net_path = folder / "intersection.net.xml"
-        if Path(net_file).resolve() != net_path.resolve():
+        users = read_net(net_file)
+        own_light = Path(net_file) if users.junction_type == "traffic_light" else None
+        if own_light is not None:
+            # the runs without signals need the junction without its light: SUMO's right of
+            # way, as netconvert gives it when the light is taken off
+            unsignalized(Path(net_file), net_path, users.junction_id)
+        elif Path(net_file).resolve() != net_path.resolve():
             shutil.copyfile(net_file, net_path)
     net = read_net(net_path)
-    tls_path = signalized_twin(net_path, folder)
+    tls_path = signalized_twin(net_path, folder, own_light)
     net_tls = read_net(tls_path)
     if [(m.from_lane, m.to_lane) for m in net_tls.movements] != \
             [(m.from_lane, m.to_lane) for m in net.movements]:

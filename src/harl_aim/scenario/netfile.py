@@ -59,6 +59,8 @@ class NetFile:
     yields: np.ndarray
     """(M, M) True where movement i must yield to movement j by the junction's right of way
     (its <request> response bits; all False on a junction that lists none)."""
+    junction_type: str = "priority"
+    """SUMO's type of the intersection (priority, traffic_light, right_before_left, ...)."""
 
     @property
     def path_lengths(self) -> np.ndarray:
@@ -114,12 +116,22 @@ def read_net(path: str | Path) -> NetFile:
                                          float(lane.get("length")), _shape(lane.get("shape")),
                                          float(lane.get("speed")))
 
+    def approaches(j: ET.Element) -> int:
+        return len({lanes[la].edge for la in (j.get("incLanes") or "").split() if la in lanes
+                    and lanes[la].edge not in internal_edges})
+
+    # the intersection: a junction with internal lanes and three or more approaches; the
+    # others (netconvert's dead ends with their turnaround lanes, say) are not controlled
     junctions = [j for j in root.iter("junction")
-                 if j.get("type") not in ("internal", "dead_end") and j.get("intLanes")]
+                 if j.get("type") not in ("internal", "dead_end") and j.get("intLanes")
+                 and approaches(j) >= 3]
     if len(junctions) != 1:
-        raise UsageError(f"net file {path} must have exactly one intersection with internal "
-                         f"lanes; found {len(junctions)}")
+        raise UsageError(f"net file {path} must have exactly one intersection (a junction with "
+                         f"three or more approaches); found {len(junctions)}"
+                         + (f": {', '.join(j.get('id') for j in junctions)}" if junctions
+                            else ""))
     junction = junctions[0]
+    own = set((junction.get("intLanes") or "").split())
     if junction.get("type") == "unregulated":
         raise UsageError(f"junction {junction.get('id')} in {path} is 'unregulated': SUMO never "
                          "registers collisions there; rebuild it as priority or traffic_light")
@@ -139,6 +151,8 @@ def read_net(path: str | Path) -> NetFile:
         chain = [c.get("via")]
         while chain[-1] in continues:
             chain.append(continues[chain[-1]])
+        if own.isdisjoint(chain) or c.get("dir") == "t":
+            continue  # another junction's, or a turnaround: not a movement through this one
         movements.append(Movement(
             index=-1, from_edge=c.get("from"), from_lane=f"{c.get('from')}_{c.get('fromLane')}",
             to_edge=c.get("to"), to_lane=f"{c.get('to')}_{c.get('toLane')}",
@@ -164,7 +178,7 @@ def read_net(path: str | Path) -> NetFile:
                                 "internal_lanes", "path_length")))
                  for i, m in enumerate(movements)]
     return NetFile(path, junction.get("id"), center, lanes, incoming, tuple(movements),
-                   _yields(junction, movements))
+                   _yields(junction, movements), junction.get("type"))
 
 
 def _yields(junction: ET.Element, movements: list[Movement]) -> np.ndarray:

@@ -7,6 +7,8 @@ baselines, is made by netconvert too, from the net file itself.
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -81,13 +83,42 @@ def build_network(cfg: ScenarioConfig, folder: Path) -> Path:
     return net
 
 
-def signalized_twin(net: Path, folder: Path) -> Path:
+def unsignalized(net: Path, out: Path, junction_id: str) -> Path:
+    """`net` with the traffic light of `junction_id` taken off: a priority junction with the
+    same lanes and connections. Through netconvert's plain files, because `--tls.unset` alone
+    leaves the junction typed traffic_light without a program."""
+    with tempfile.TemporaryDirectory() as tmp:
+        plain = Path(tmp) / "plain"
+        netconvert(["--sumo-net-file", str(net), "--plain-output-prefix", str(plain),
+                    "--offset.disable-normalization", "true", "--no-warnings", "true"])
+        nodes = ET.parse(f"{plain}.nod.xml")
+        for node in nodes.getroot().iter("node"):
+            if node.get("id") == junction_id:
+                node.set("type", "priority")
+                node.attrib.pop("tl", None)
+        nodes.write(f"{plain}.nod.xml")
+        connections = ET.parse(f"{plain}.con.xml")
+        for c in connections.getroot().iter("connection"):
+            c.attrib.pop("tl", None)
+            c.attrib.pop("linkIndex", None)
+        connections.write(f"{plain}.con.xml")
+        netconvert([f"--node-files={plain}.nod.xml", f"--edge-files={plain}.edg.xml",
+                    f"--connection-files={plain}.con.xml", "--output-file", str(out),
+                    "--offset.disable-normalization", "true", "--no-warnings", "true"])
+    return out
+
+
+def signalized_twin(net: Path, folder: Path, own_light: Path | None = None) -> Path:
     """The same net with a traffic light on its intersection (for signal controllers).
 
-    Its own program is never run: signal controllers set every state themselves.
+    Its own program is never run: signal controllers set every state themselves. A net whose
+    junction has a light of its own (`own_light`) is its own twin.
     """
     parsed = read_net(net)
     out = folder / (net.name.removesuffix(".net.xml") + ".tls.net.xml")
+    if own_light is not None:
+        shutil.copyfile(own_light, out)
+        return out
     netconvert(["--sumo-net-file", str(net), "--output-file", str(out),
                 "--tls.set", parsed.junction_id, "--offset.disable-normalization", "true",
                 "--no-warnings", "true"])

@@ -143,7 +143,9 @@ class Simulation:
             tls = self.net.junction_id
             by_lanes = {(m.from_lane, m.to_lane): m.index for m in self.net.movements}
             links = sumo.trafficlight.getControlledLinks(tls)
-            self.signal_links = np.array([by_lanes[(link[0][0], link[0][1])] for link in links])
+            # -1: a link that is no movement of ours (a turnaround), kept red
+            self.signal_links = np.array([by_lanes.get((link[0][0], link[0][1]), -1)
+                                          for link in links])
 
     def close(self) -> None:
         global _libsumo_busy
