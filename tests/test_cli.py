@@ -168,6 +168,7 @@ def test_scenario_build_and_evaluate_on_a_users_net(tmp_path):
     proc = harl_aim("scenario", "build", "--out", str(tmp_path / "sc"), "--duration", "60")
     assert proc.returncode == 0, proc.stderr
     assert "movements: 16, conflict points: 44" in proc.stdout
+    assert "movement  0: " in proc.stdout and " straight" in proc.stdout and " left" in proc.stdout
     net = tmp_path / "sc" / "intersection.net.xml"
     assert (tmp_path / "sc" / "scenario.sumocfg").exists()
     proc = harl_aim("evaluate", "--method", "sumo-priority", "--net", str(net), "--duration",
@@ -187,6 +188,10 @@ def test_evaluate_with_a_demand_file(tmp_path):
     assert f"at demand {demand}" in proc.stdout
     config = json.loads((out / "config.json").read_text())
     assert config["demand"].startswith(f"{demand} (sha256 ")
+    header, first = (out / "vehicles.csv").read_text().splitlines()[:2]
+    assert header.split(",")[:3] == ["vehicle", "movement", "movement_name"]
+    assert first.split(",")[2] in {"W2C_0->C2E_0 straight", "W2C_1->C2E_1 straight",
+                                   "N2C_0->C2W_0 right"}
     rows = (out / "vehicles.csv").read_text().splitlines()
     assert len(rows) > 20
 

@@ -285,6 +285,8 @@ def _cmd_scenario_build(ns: argparse.Namespace) -> None:
           f"({len(sc.demand)} vehicles)\nsumocfg:   {sc.sumocfg}  (sumo-gui -c {sc.sumocfg})\n"
           f"signalized: {sc.sumocfg_signalized}\nmovements: {len(sc.net.movements)}, "
           f"conflict points: {sc.conflicts.count}")
+    for m in sc.net.movements:  # the indices vehicles.csv and the tables use
+        print(f"  movement {m.index:2d}: {m.name}")
 
 
 def _cmd_evaluate(ns: argparse.Namespace) -> None:

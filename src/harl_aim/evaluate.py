@@ -120,8 +120,9 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
         trace.write(out / "trace.csv")
     summary = summarize(rec, run.warmup, run.end_time)
     demand = scenario.demand
-    atomic_write_text(out / "vehicles.csv", vehicles_csv(rec, demand.movement, demand.is_hv,
-                                                         demand.depart, run.warmup))
+    atomic_write_text(out / "vehicles.csv", vehicles_csv(
+        rec, demand.movement, demand.is_hv, demand.depart, run.warmup,
+        [m.name for m in scenario.net.movements]))
     atomic_write_text(out / "collisions.csv",
                       collisions_csv(collision_rows(rec, scenario, run.method)))
     atomic_write_json(out / "config.json", {

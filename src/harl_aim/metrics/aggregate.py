@@ -82,14 +82,16 @@ def summarize(rec: Recorder, warmup: float, end_time: float) -> Summary:
     )
 
 
-VEHICLE_COLUMNS = ("vehicle", "movement", "type", "depart_scheduled_s", "depart_s", "t_enter_s",
+VEHICLE_COLUMNS = ("vehicle", "movement", "movement_name", "type", "depart_scheduled_s",
+                   "depart_s", "t_enter_s",
                    "t_exit_s", "t_cross_s", "fuel_window_ml", "time_loss_s",
                    "arrive_s", "collided", "measured")
 
 
 def vehicles_csv(rec: Recorder, movement: np.ndarray, is_hv: np.ndarray,
-                 depart_scheduled: np.ndarray, warmup: float) -> str:
-    """Per-vehicle records as CSV text (empty cells for what did not happen)."""
+                 depart_scheduled: np.ndarray, warmup: float, names: list[str]) -> str:
+    """Per-vehicle records as CSV text (empty cells for what did not happen); `names`: each
+    movement's name."""
     ok = measured(rec, warmup)
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
@@ -99,7 +101,8 @@ def vehicles_csv(rec: Recorder, movement: np.ndarray, is_hv: np.ndarray,
         return "" if np.isnan(x) else f"{x:.3f}"
 
     for k in range(len(movement)):
-        w.writerow([vehicle_id(k), int(movement[k]), "hv" if is_hv[k] else "cav",
+        w.writerow([vehicle_id(k), int(movement[k]), names[movement[k]],
+                    "hv" if is_hv[k] else "cav",
                     cell(depart_scheduled[k]), cell(rec.depart[k]), cell(rec.t_enter[k]),
                     cell(rec.t_exit[k]), cell(rec.t_exit[k] - rec.t_enter[k]),
                     cell(rec.fuel_window_mg[k] / PETROL_DENSITY_MG_PER_ML),

@@ -14,6 +14,10 @@ import numpy as np
 
 from harl_aim.errors import UsageError
 
+TURNS = {"s": "straight", "l": "left", "L": "partial left", "r": "right", "R": "partial right",
+         "t": "turnaround"}
+"""SUMO's `dir` of a connection, in words."""
+
 
 @dataclass(frozen=True)
 class Lane:
@@ -41,6 +45,12 @@ class Movement:
     internal_lanes: tuple[str, ...]
     path_length: float
     """Distance from the stop line to the exit of the junction along the path [m]."""
+
+    @property
+    def name(self) -> str:
+        """What a reader calls it: entrance lane -> exit lane and the turn, e.g.
+        `W2C_1->C2N_1 left` (lanes as SUMO names them: edge id, underscore, index)."""
+        return f"{self.from_lane}->{self.to_lane} {TURNS.get(self.direction, self.direction)}"
 
     @property
     def is_left(self) -> bool:
