@@ -2,6 +2,7 @@
 
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 
 from harl_aim.control import make_controller
@@ -86,3 +87,21 @@ def test_collisions_csv_lists_sumos_events_one_for_one(tmp_path):
     assert printed.returncode == 0, printed.stderr
     assert printed.stdout.startswith(f"{len(rows)} collision events in 1 run(s)")
     assert "by pair type:" in printed.stdout and "by conflict point:" in printed.stdout
+
+
+@pytest.mark.sumo
+def test_a_learned_controller_tells_the_table_state_of_its_cavs(run_controller):
+    from harl_aim.metrics.collisions import cause
+
+    _sc, ctrl, _rec, _entered = run_controller("harl", flow=900.0, hv_share=0.5,
+                                               duration=60.0)
+    snap = ctrl.process.snap
+    cavs = snap.index[~snap.is_hv & np.isin(np.arange(len(snap.index)), ctrl.process.rows)]
+    states = [ctrl.describe(int(k), snap.time) for k in cavs]
+    assert states and all(s.startswith("learned: ") and " table " in s for s in states)
+    assert ctrl.describe(int(snap.index[snap.is_hv][0]), snap.time) == ""  # HVs: not ours
+    row = {"where": "junction", **{f"{side}_{key}": value for side in ("collider", "victim")
+                                   for key, value in (("type", "cav"), ("speed_m_s", "5"),
+                                                      ("controller_state", ""))}}
+    row["collider_controller_state"] = "learned: junction, table HOLD (clash) at the decision"
+    assert cause(row) == "learned CAV kept its slots by the HOLD rule while it clashed"

@@ -38,13 +38,22 @@ RULE_BASED = ("fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "reservation"
               "sumo-priority")
 
 
+STUCK = pytest.mark.xfail(strict=True, reason="known, open: on the 5-arm net an HV stops "
+                          "inside the junction (SUMO's driver yields there, on an angled arm) "
+                          "and the FCFS order of the virtual lights waits behind it: deadlock "
+                          "within 90 s")
+
+
 @pytest.mark.parametrize("net_name", OWN_NETS)
-def test_every_rule_based_method_runs_on_nets_with_netconvert_defaults(tmp_path, net_name):
+@pytest.mark.parametrize("method", RULE_BASED)
+def test_every_rule_based_method_runs_on_nets_with_netconvert_defaults(
+        request, tmp_path, net_name, method):
+    if net_name == "five-arms" and method in ("fcfs-vtl", "fcfs-vtl-platoon"):
+        request.applymarker(STUCK)
     net = own_net(net_name, tmp_path / "net")
-    for method in RULE_BASED:
-        run = RunConfig(method=method, duration=600.0, warmup=60.0, seed=2)
-        sc = build_scenario(ScenarioConfig(flow=450.0, hv_share=0.5), tmp_path / method,
-                            end_time=run.end_time, seed=run.seed, net_file=net)
-        summary = summarize(run_scenario(sc, make_controller(method), run), run.warmup,
-                            run.end_time)
-        assert summary.vehicles_measured > 50, (net_name, method)
+    run = RunConfig(method=method, duration=600.0, warmup=60.0, seed=2)
+    sc = build_scenario(ScenarioConfig(flow=450.0, hv_share=0.5), tmp_path / "sc",
+                        end_time=run.end_time, seed=run.seed, net_file=net)
+    summary = summarize(run_scenario(sc, make_controller(method), run), run.warmup,
+                        run.end_time)
+    assert summary.vehicles_measured > 50 and not summary.deadlocked, summary

@@ -28,6 +28,8 @@ from harl_aim.control.base import (
     register_controller,
 )
 from harl_aim.errors import UsageError
+from harl_aim.reservation.table import ASSIGNED, HOLD, UNASSIGNED
+from harl_aim.rl.hierarchy import AREA, JUNCTION
 from harl_aim.rl.process import LEARNED_METHODS, Outcome
 from harl_aim.rl.rollout import DecisionClock
 from harl_aim.scenario.build import Scenario
@@ -77,6 +79,24 @@ class LearnedController(Controller):
         super().reset(scenario, signal_links)
         self.process = self.policy.process_for(scenario)
         self.clock = DecisionClock(self.process)
+
+    def describe(self, vehicle: int, time: float) -> str:
+        """Where the CAV was and what the expected reservation table said of it at the last
+        decision: assigned, HOLD or unassigned, and whether it clashed (asked for a slot held
+        by an earlier-assigned vehicle) or was clashed (held one that a later one asked for)."""
+        snap = getattr(self.process, "snap", None)
+        rows = np.flatnonzero(snap.index == vehicle) if snap is not None else []
+        if not len(rows) or snap.is_hv[rows[0]]:
+            return ""
+        r, table = rows[0], self.process.table
+        zone = {AREA: "control zone", JUNCTION: "junction"}.get(int(self.process.zone[r]),
+                                                                 "outside")
+        status = {ASSIGNED: "assigned", HOLD: "HOLD", UNASSIGNED: "unassigned"}[
+            int(table.status[r])]
+        flags = [name for name, on in (("clash", table.clash[r]),
+                                       ("clashed", table.clashed[r])) if on]
+        return (f"learned: {zone}, table {status}" + (f" ({', '.join(flags)})" if flags else "")
+                + f" at the decision of {self.process.time:.1f} s")
 
     def act(self, snap: Snapshot) -> Command:
         outcomes = self.clock.feed(snap)

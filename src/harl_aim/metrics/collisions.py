@@ -104,6 +104,15 @@ def cause(row: dict[str, str]) -> str:
     for s in sides:
         if s["type"] == "hv" and "every slot over" in s["controller_state"]:
             return "HV later than its interval"
+    learned = [st for st in states if st.startswith("learned:")]
+    if learned:  # the expected reservation table of the learned methods, at the last decision
+        if any("table HOLD" in st for st in learned):
+            return "learned CAV kept its slots by the HOLD rule while it clashed"
+        if any("table unassigned" in st for st in learned):
+            return "learned CAV drove on although the table left it unassigned"
+        if any("clash" in st for st in learned):
+            return "learned CAV assigned, but the table saw a clash with it"
+        return "the table saw no clash (its slots missed this conflict)"
     if all("; slots " in st for st in states):
         return "both within their slots (zone or margin too small for this pair)"
     if any(st.startswith(("waiting", "not asked")) for st in states):
