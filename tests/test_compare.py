@@ -139,6 +139,34 @@ def test_ctrl_c_leaves_no_half_written_results(tmp_path, when):
                 os.kill(int(line.split()[1]), signal.SIGKILL)
 
 
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_a_run_whose_worker_is_killed_runs_again_and_the_others_go_on(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harl_aim.cli", "compare", "--no-progress", "--methods",
+         "fixed-time", "--flows", "900", "--seeds", "2", "--duration", "900", "--warmup", "60",
+         "--out", str(out), "--workers", "2"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    try:
+        deadline = time.time() + 180
+        while not (scratch := list(out.glob("runs/*/*/.seed1.tmp-*"))):
+            assert proc.poll() is None and time.time() < deadline, proc.stderr.read()
+            time.sleep(0.2)
+        # the scratch folder is named after the worker's pid: SIGKILL that worker mid-run
+        os.kill(int(scratch[0].name.rsplit("-", 1)[1]), signal.SIGKILL)
+        stdout, err = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, err
+    assert "fixed-time flow=900 seed=1: its worker died" in stdout + err
+    for seed in (1, 2):
+        assert (out / "runs" / "fixed-time" / "flow900" / f"seed{seed}" / "metrics.json").is_file()
+    assert not list(out.rglob(".*.tmp-*")) and not list(out.rglob("*.failed.log"))
+
+
 def test_deadlocked_runs_are_listed_with_their_start(tmp_path, monkeypatch):
     from harl_aim.evaluate import RunConfig
     from harl_aim.experiments import grid, runner

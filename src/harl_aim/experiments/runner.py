@@ -95,11 +95,26 @@ def execute(spec: RunSpec) -> dict:
         os.replace(scratch, spec.folder)
         return {"label": spec.label, "ok": True, "wall_s": wall}
     except Exception:  # a failed run is reported and logged, the others go on
-        spec.folder.parent.mkdir(parents=True, exist_ok=True)
-        log = spec.folder.parent / f"{spec.folder.name}.failed.log"
-        atomic_write_text(log, f"{spec.label}\n{traceback.format_exc()}")
         shutil.rmtree(scratch, ignore_errors=True)
-        return {"label": spec.label, "ok": False, "log": str(log)}
+        return _failed(spec, traceback.format_exc())
+
+
+RUN_ATTEMPTS = 2
+"""Starts of a run whose worker dies before it is reported as failed."""
+
+
+def _clear_scratch(spec: RunSpec) -> None:
+    """The scratch folders a dead worker left for this run."""
+    for scratch in spec.folder.parent.glob(f".{spec.folder.name}.tmp-*"):
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _failed(spec: RunSpec, why: str) -> dict:
+    """A failed run's report and its log beside its folder, as `execute` writes them."""
+    spec.folder.parent.mkdir(parents=True, exist_ok=True)
+    log = spec.folder.parent / f"{spec.folder.name}.failed.log"
+    atomic_write_text(log, f"{spec.label}\n{why.rstrip()}\n")
+    return {"label": spec.label, "ok": False, "log": str(log)}
 
 
 def remove_scratch(out: Path) -> None:
@@ -112,8 +127,10 @@ def run_all(specs: list[RunSpec], workers: int, address: str | None,
             progress: bool = True) -> list[dict]:
     """Run the specs on Ray (a local cluster of `workers` CPUs unless `address` is given).
 
-    On Ctrl-C, stops every run before raising KeyboardInterrupt, so that nothing writes into the
-    output folder once the caller has removed the scratch folders.
+    A run whose worker process dies (killed, out of memory) is run once more, and if it dies
+    again it is reported as failed, with its own log, while the others go on. On Ctrl-C, stops
+    every run before raising KeyboardInterrupt, so that nothing writes into the output folder
+    once the caller has removed the scratch folders.
     """
     from tqdm import tqdm
 
@@ -124,7 +141,15 @@ def run_all(specs: list[RunSpec], workers: int, address: str | None,
         # one process per run: libsumo holds one simulation per process; a run whose worker dies
         # fails instead of starting again
         remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(execute)
-        pending = [remote.remote(spec) for spec in specs]
+        tries: dict = {}
+        """ref -> (spec, how many times it was started)"""
+
+        def submit(spec: RunSpec, attempt: int):
+            ref = remote.remote(spec)
+            tries[ref] = (spec, attempt)
+            return ref
+
+        pending = [submit(spec, 1) for spec in specs]
         with tqdm(total=len(specs), desc="runs", unit="run", disable=not progress) as bar:
             while pending:
                 # with a timeout, so that Python sees Ctrl-C between waits: a wait without one
@@ -132,7 +157,17 @@ def run_all(specs: list[RunSpec], workers: int, address: str | None,
                 done, pending = ray.wait(pending, num_returns=1, timeout=0.5)
                 if not done:
                     continue
-                result = ray.get(done[0])
+                try:
+                    result = ray.get(done[0])
+                except ray.exceptions.RayError as exc:  # the worker died: nothing was returned
+                    spec, attempt = tries[done[0]]
+                    _clear_scratch(spec)
+                    reason = str(exc).strip().splitlines()[0][:160]
+                    if attempt < RUN_ATTEMPTS:
+                        bar.write(f"{spec.label}: its worker died ({reason}); running it again")
+                        pending.append(submit(spec, attempt + 1))
+                        continue
+                    result = _failed(spec, f"its worker died {attempt} times; last: {reason}")
                 results.append(result)
                 bar.set_postfix_str(result["label"] + ("" if result["ok"] else " FAILED"))
                 bar.update()
