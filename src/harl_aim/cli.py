@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from harl_aim.config import add_arguments, flag_spec, from_args, parse_settings
+from harl_aim.config import add_arguments, flag_name, flag_spec, from_args, parse_settings
 from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, evaluate
 from harl_aim.rl.config import SACConfig, TrainConfig
@@ -43,10 +43,14 @@ NET_GEOMETRY = ("approach_length", "exit_length", "lane_width", "speed_limit")
 """Scenario flags that shape the generated junction: a user's net has its own."""
 
 
+def _given_flags(ns: argparse.Namespace, names: tuple[str, ...]) -> str:
+    """The flags among `names` that were given on the command line, as the user typed them."""
+    return ", ".join(flag_name(name) for name in names
+                     if getattr(ns, name, None) not in (None, ""))
+
+
 def _check_net_flags(ns: argparse.Namespace) -> None:
-    given = [name for name in NET_GEOMETRY if getattr(ns, name, None) is not None]
-    if given:
-        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+    if flags := _given_flags(ns, NET_GEOMETRY):
         raise UsageError(f"{flags} shape(s) the generated junction and do(es) not apply with "
                          "--net, whose file gives its own geometry; with --net use --flow, "
                          "--hv-share and --turn-share")
@@ -78,10 +82,7 @@ def _add_demand(parser: argparse.ArgumentParser) -> None:
 
 
 def _check_demand_flags(ns: argparse.Namespace) -> None:
-    given = [name for name in ("flow", "turn_share", "mix_flows")
-             if getattr(ns, name, None) not in (None, "")]
-    if given:
-        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+    if flags := _given_flags(ns, ("flow", "turn_share", "mix_flows")):
         raise UsageError(f"{flags} and --demand both set the arrivals; the demand file gives "
                          "each turn's flow (use --hv-share for the rows without hv_share)")
 

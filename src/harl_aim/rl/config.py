@@ -74,6 +74,12 @@ class TrainConfig:
                                      f"{'(' if name == 'mix_flows' else '['}{low:g}, {high:g}] "
                                      f"(got {value:g})")
 
+    @property
+    def mix_size(self) -> int:
+        """Scenarios in the training mix (1: one flow and HV share)."""
+        return max(1, len(mix_values(self.mix_flows, "mix_flows"))) * \
+            max(1, len(mix_values(self.mix_hv_shares, "mix_hv_shares")))
+
     def episode_scenario(self, base: ScenarioConfig, episode: int) -> ScenarioConfig:
         """The scenario of episode `episode` (from 1): the flows in turn, and after each round
         of them the next HV share."""

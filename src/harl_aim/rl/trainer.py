@@ -41,7 +41,7 @@ from harl_aim.io import atomic_write_text
 from harl_aim.rl import checkpoint
 from harl_aim.rl.buffers import ReplayBuffer
 from harl_aim.rl.collect import Chunk, Collector
-from harl_aim.rl.config import SACConfig, TrainConfig, mix_values
+from harl_aim.rl.config import SACConfig, TrainConfig
 from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.process import learned_method
 from harl_aim.rl.sac import SAC
@@ -84,7 +84,6 @@ class Trainer:
         process = self.local.process(self.scenario)
         self.obs_dims = process.obs_dims()
         # the agents' networks as one group (rl/sac.py): member i is agent agents_of[i]
-        self.member = {a: i for i, a in enumerate(self.agents_of)}
         bounds = np.array([process.action_bounds(a) for a in self.agents_of], dtype=np.float32)
         self.learner = SAC([self.obs_dims[a] for a in self.agents_of], bounds[:, :1],
                            bounds[:, 1:], sac_cfg, seed=cfg.seed * 10, device=device)
@@ -94,11 +93,8 @@ class Trainer:
         self.memories = {a: ReplayBuffer(sac_cfg.buffer_size, self.obs_dims[a], 1,
                                          seed=cfg.seed * 10 + a, obs_dtype=np.float16)
                          for a in self.agents_of}
-        self.mix_size = len(mix_values(cfg.mix_flows, "mix_flows") or [0]) * \
-            len(mix_values(cfg.mix_hv_shares, "mix_hv_shares") or [0])
-        """Scenarios in the training mix (1: one flow and HV share)."""
         self.recent: list[dict[str, float]] = []
-        """The last `mix_size` episodes' figures, oldest first."""
+        """The last `cfg.mix_size` episodes' figures, oldest first."""
         self.pool: list[Any] = []
         """The Ray workers' collectors, started at the first epoch that needs them."""
         self.epoch = 0
@@ -219,7 +215,7 @@ class Trainer:
             self._epoch_here(epoch, stats, progress)
         wall = time.perf_counter() - started
         episodes = stats["summaries"]
-        self.recent = (self.recent + episodes)[-self.mix_size:]
+        self.recent = (self.recent + episodes)[-cfg.mix_size:]
         row: dict[str, float] = {
             "epoch": epoch, "sim_time_s": self.decisions * LOWER_DT, "wall_s": wall,
             "decisions": self.decisions,
@@ -255,8 +251,8 @@ class Trainer:
         once, so that epochs are compared on the same traffic."""
         if self.decisions * LOWER_DT <= self.cfg.learning_starts:
             return False
-        window = self.recent[-self.mix_size:]
-        if len(window) < self.mix_size:
+        window = self.recent[-self.cfg.mix_size:]
+        if len(window) < self.cfg.mix_size:
             return False
         key = (_finite_mean([e["sim/collisions_per_h"] for e in window]),
                _or_inf(_finite_mean([e["sim/t_cross_s"] for e in window])))
@@ -269,7 +265,7 @@ class Trainer:
     def policy(self, info: dict[str, Any]) -> dict[str, Any]:
         return checkpoint.policy_data(self.local.process(self.scenario),
                                       {a: self.learner.export_actor(i)
-                                       for a, i in self.member.items()},
+                                       for i, a in enumerate(self.agents_of)},
                                       self.sac_cfg.hidden, {**self.settings(), **info})
 
     def state(self) -> dict[str, Any]:
