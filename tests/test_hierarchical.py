@@ -78,3 +78,44 @@ def test_roles_decision_times_and_outcomes(tmp_path):
             core.take({2: np.zeros(len(core.batches()[2].vehicles) + 1)})
     finally:
         rollout.close()
+
+
+def test_safety_rewards_add_collision_and_waiting_costs(tmp_path):
+    """The `safety` scheme earns what `paper` earns on the same decisions, plus -1000 per
+    collision and a waiting cost that grows with the time waited (upper agents only)."""
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=100.0,
+                        seed=5)
+    core = HierarchicalProcess(sc, end_time=90.0, rewards="safety")
+    paper = HierarchicalProcess(sc, end_time=90.0)  # fed the same snapshots and actions
+    scheme = core.rewards
+    rollout = Rollout(core, start=20.0)
+    rollout.reset()
+    paper.begin(core.snap)
+    rng = np.random.default_rng(1)
+    waited = hits = 0
+    try:
+        while not rollout.done:
+            for _level in range(2):
+                acts = {a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
+                        for a, b in core.batches().items()}
+                assert paper.batches().keys() == acts.keys()
+                command, shadow = core.take(acts), paper.take(acts)
+            out = rollout.step(*command)
+            collided = {int(k) for o in out.values() for k in o.vehicles[o.collided]}
+            ref = paper.advance(core.snap, collided)
+            for agent, o in out.items():
+                np.testing.assert_array_equal(o.vehicles, ref[agent].vehicles)
+                extra = o.reward - ref[agent].reward
+                if agent in (2, 4):  # lower agents: the collision cost alone
+                    np.testing.assert_allclose(extra, np.where(o.collided, -1000.0, 0.0))
+                else:
+                    waiting = extra + np.where(o.collided, 1000.0, 0.0)
+                    assert np.all(waiting <= 1e-9)
+                    assert np.all(waiting >= -scheme.wait_cap * N_RATIO - 1e-9)
+                    waited += int((waiting < 0).sum())
+                hits += int(o.collided.sum())
+            assert shadow is not None
+        assert waited, "random actions stop some CAVs, and waiting costs"
+        print(f"{waited} upper outcomes with a waiting cost, {hits} with a collision")
+    finally:
+        rollout.close()

@@ -1,8 +1,12 @@
 """Rewards, zones and the action composition on hand-computed cases."""
 
 import numpy as np
+import pytest
 
+from harl_aim.errors import UsageError
+from harl_aim.reservation import ASSIGNED, HOLD, UNASSIGNED
 from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, N_RATIO, OUTSIDE, compose_action, zone_of
+from harl_aim.rl.process import DecisionConfig, reward_scheme
 from harl_aim.rl.rewards import lower_reward, upper_step_reward
 from harl_aim.scenario import VehicleSpec
 
@@ -44,3 +48,23 @@ def test_action_composition_and_limits():
     big = compose_action(np.array([8.0, -20.0]), np.array([1.0, -1.0]), np.array([5.0, 10.0]),
                          np.array([False, False]), VehicleSpec())
     np.testing.assert_allclose(big, [1.25, -2.5])
+
+
+def test_reward_schemes():
+    paper, safety = reward_scheme("paper"), reward_scheme("safety")
+    waited = np.array([0.5, 10.0, 1000.0])
+    np.testing.assert_array_equal(paper.waiting(waited), 0.0)
+    np.testing.assert_array_equal(paper.collided(np.array([True, False])), 0.0)
+    np.testing.assert_allclose(safety.waiting(waited), [-0.05, -1.0, -safety.wait_cap])
+    np.testing.assert_array_equal(safety.collided(np.array([True, False])), [-1000.0, 0.0])
+    with pytest.raises(UsageError, match="--rewards must be one of paper, safety"):
+        reward_scheme("fast")
+
+
+def test_hold_rule_switch():
+    status = np.array([ASSIGNED, HOLD, UNASSIGNED])
+    np.testing.assert_array_equal(DecisionConfig().held(status), [False, True, False])
+    np.testing.assert_array_equal(DecisionConfig(hold_rule=0).held(status), False)
+    # a policy file from before the switch was trained with the paper's rule
+    old = {"control_zone": 150.0, "observation": {}, "reservation": {}}
+    assert DecisionConfig.from_dict(old).hold_rule == 1

@@ -93,6 +93,8 @@ class LearnedController(Controller):
                                                                  "outside")
         status = {ASSIGNED: "assigned", HOLD: "HOLD", UNASSIGNED: "unassigned"}[
             int(table.status[r])]
+        if status == "HOLD" and not self.process.config.hold_rule:
+            status = "unassigned"  # the rule is off: a clashing CAV takes its agents' action
         flags = [name for name, on in (("clash", table.clash[r]),
                                        ("clashed", table.clashed[r])) if on]
         return (f"learned: {zone}, table {status}" + (f" ({', '.join(flags)})" if flags else "")

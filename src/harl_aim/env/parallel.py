@@ -8,7 +8,8 @@ is one lower decision (0.5 s); an agent's action is its speed change over the st
 within HARL's composed bounds [-decel dt, accel dt], not applied while the vehicle's assignment
 holds after a clash in the reservation table (the paper's rule); a live agent given no action
 keeps its speed. The observation is [x, G, R, zone one-hot] (rl/observations.py); the reward
-is the upper step reward plus the lower reward of the paper (rl/rewards.py);
+is the upper step reward plus the lower reward of the paper (rl/rewards.py; `rewards="safety"`
+adds a cost of collisions and of waiting);
 `info["collision"]` is SUMO's own collision signal.
 """
 
@@ -24,7 +25,13 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from harl_aim.rl.process import SINGLE, DecisionConfig, Outcome, SingleLevelProcess
+from harl_aim.rl.process import (
+    SINGLE,
+    DecisionConfig,
+    Outcome,
+    SingleLevelProcess,
+    reward_scheme,
+)
 from harl_aim.rl.rollout import Rollout
 from harl_aim.scenario import ScenarioConfig, build_scenario
 from harl_aim.scenario.config import CONTROL_ZONE_M
@@ -37,11 +44,16 @@ class IntersectionEnv(ParallelEnv):
     def __init__(self, flow: float = 900.0, hv_share: float = 0.8, episode_length: float = 300.0,
                  warmup: float = 30.0, control_zone: float = CONTROL_ZONE_M, seed: int = 1,
                  backend: str | None = None, net: str | Path | None = None,
-                 demand: str | Path | None = None, **scenario_options: float) -> None:
+                 demand: str | Path | None = None, rewards: str = "paper",
+                 **scenario_options: float) -> None:
+        """`rewards`: the reward scheme (rl/rewards.py: `paper`, or `safety`, which adds a cost
+        of collisions and of waiting)."""
         self.config = ScenarioConfig(flow=flow, hv_share=hv_share, **scenario_options)
         self.net_file = Path(net) if net is not None else None
         self.demand_file = Path(demand) if demand is not None else None
         self.decision = DecisionConfig(control_zone=control_zone)
+        self.rewards = rewards
+        reward_scheme(rewards)  # an unknown name fails here, in one line
         self.episode_length, self.warmup = episode_length, warmup
         self.default_seed = seed
         self.backend = backend
@@ -74,7 +86,8 @@ class IntersectionEnv(ParallelEnv):
         scenario = build_scenario(self.config, self._folder / f"seed{seed}", end_time=end + 1.0,
                                   seed=seed, net_file=self.net_file,
                                   demand_file=self.demand_file)
-        self.process = SingleLevelProcess(scenario, self.decision, end_time=end)
+        self.process = SingleLevelProcess(scenario, self.decision, end_time=end,
+                                          rewards=self.rewards)
         self._obs_dim = self.process.obs_dims()[SINGLE]
         self._bounds = self.process.action_bounds(SINGLE)
         self.possible_agents = [vehicle_id(int(k)) for k in np.flatnonzero(~scenario.demand.is_hv)]

@@ -104,7 +104,7 @@ class Collector:
         self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="harl-collect-"))
         self.process_class = learned_method(cfg.method)
         self.agents = self.process_class.agents
-        self.decision = DecisionConfig(control_zone=cfg.control_zone)
+        self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule)
         self.scenario: Scenario | None = None
         self.episode = 0
         self.rollout: Rollout | None = None
@@ -127,7 +127,8 @@ class Collector:
 
     def process(self, scenario: Scenario) -> DecisionProcess:
         return self.process_class(scenario, self.decision,
-                                  end_time=self.cfg.warmup + self.cfg.episode_length)
+                                  end_time=self.cfg.warmup + self.cfg.episode_length,
+                                  rewards=self.cfg.rewards)
 
     def start(self, episode: int) -> None:
         """Begin episode `episode` and run it without control up to the first decision."""

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from harl_aim.config import FieldError, check_fields, param
-from harl_aim.rl.process import learned_method
+from harl_aim.rl.process import learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
 
 PRECISIONS = ("auto", "float32", "bfloat16")
@@ -63,10 +63,18 @@ class TrainConfig:
                            "none: --flow alone", "veh/lane/h", allowed="each in (0, 3600]")
     mix_hv_shares: str = param("", "comma-separated HV shares to train over, each with every "
                                "flow in turn; none: --hv-share alone", allowed="each in [0, 1]")
+    rewards: str = param("safety", "reward scheme: paper (the paper's table-based rewards "
+                         "alone) or safety (they, plus a cost of collisions and of waiting "
+                         "that grows; rl/rewards.py)", allowed="paper, safety")
+    hold_rule: int = param(0, "the paper's HOLD rule: a CAV that clashes but was assigned at "
+                           "the previous decision keeps its speed (1, the paper), or takes its "
+                           "agents' action (0; docs/design.md, 'The HOLD rule')", "", ge=0,
+                           le=1)
 
     def __post_init__(self) -> None:
         check_fields(self)
         learned_method(self.method)  # an unknown name is one line naming the known ones
+        reward_scheme(self.rewards)
         for name, (low, high) in (("mix_flows", (0.0, 3600.0)), ("mix_hv_shares", (0.0, 1.0))):
             for value in mix_values(getattr(self, name), name):
                 if not (low < value <= high if name == "mix_flows" else low <= value <= high):

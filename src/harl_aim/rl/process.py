@@ -38,7 +38,12 @@ from harl_aim.rl.hierarchy import (
     zone_of,
 )
 from harl_aim.rl.observations import ObservationBuilder, ObservationConfig, Observations
-from harl_aim.rl.rewards import lower_reward, upper_step_reward
+from harl_aim.rl.rewards import (
+    REWARD_SCHEMES,
+    RewardScheme,
+    lower_reward,
+    upper_step_reward,
+)
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.sim.snapshot import Snapshot
@@ -56,14 +61,22 @@ class DecisionConfig:
                                 "stop line", "m", gt=0)
     observation: ObservationConfig = dataclasses.field(default_factory=ObservationConfig)
     reservation: ReservationConfig = dataclasses.field(default_factory=ReservationConfig)
+    hold_rule: int = param(1, "the paper's HOLD rule: a CAV that clashes but was assigned at "
+                           "the previous decision keeps its speed (1), or takes its agents' "
+                           "action like any other (0)", "", ge=0, le=1)
 
     def __post_init__(self) -> None:
         check_fields(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DecisionConfig:
+        # a policy file from before `hold_rule` was trained with the paper's rule
         return cls(float(data["control_zone"]), ObservationConfig(**data["observation"]),
-                   ReservationConfig(**data["reservation"]))
+                   ReservationConfig(**data["reservation"]), int(data.get("hold_rule", 1)))
+
+    def held(self, status: np.ndarray) -> np.ndarray:
+        """Which CAVs of a table's `status` keep their speed by the HOLD rule."""
+        return (status == HOLD) & bool(self.hold_rule)
 
 
 def steps_per_decision(step_length: float) -> int:
@@ -114,9 +127,12 @@ class DecisionProcess(ABC):
     agents: ClassVar[tuple[int, ...]]
 
     def __init__(self, scenario: Scenario, config: DecisionConfig | None = None,
-                 end_time: float = math.inf) -> None:
+                 end_time: float = math.inf, rewards: str = "paper") -> None:
+        """`rewards`: the reward scheme of rl/rewards.py (`REWARD_SCHEMES`) the outcomes earn;
+        it shapes training only, never a decision."""
         self.scenario, self.end_time = scenario, end_time
         self.config = config or DecisionConfig()
+        self.rewards = reward_scheme(rewards)
         self.steps_per_decision = steps_per_decision(scenario.step_length)
         self._observer = ObservationBuilder(scenario, self.config.observation)
         self._tables = ReservationBuilder(scenario.conflicts, self.config.reservation)
@@ -126,6 +142,8 @@ class DecisionProcess(ABC):
         """Forget every earlier decision and build the first one from `snap`."""
         self._assigned = np.zeros(len(self.scenario.demand), dtype=bool)
         """Per vehicle index: assigned in the table at the previous decision (the HOLD rule)."""
+        self._waited = np.zeros(len(self.scenario.demand))
+        """Per vehicle index: seconds the CAV has waited in the zones so far (the rewards)."""
         self._reset_books()
         self._observe(snap)
         self._new_decision()
@@ -161,6 +179,14 @@ class DecisionProcess(ABC):
         self.rows = np.flatnonzero(~snap.is_hv & np.isin(self.zone, (AREA, JUNCTION)))
         """Snapshot rows of the CAVs in the area or the junction: the agents' vehicles."""
         self.obs = self._observer.observe(snap, table, self.rows)
+
+    def _waiting_terms(self) -> np.ndarray:
+        """Per vehicle index, the waiting term of the reward scheme in the step that has just
+        ended (0 for a CAV not waiting now); counts the step into the CAVs' waiting time."""
+        slow = self._per_vehicle(np.isin(self.zone, (AREA, JUNCTION)) & ~self.snap.is_hv
+                                 & (self.snap.speed < self.rewards.wait_speed))
+        self._waited[slow] += LOWER_DT
+        return np.where(slow, self.rewards.waiting(self._waited), 0.0)
 
     def _per_vehicle(self, row_values: np.ndarray, fill: Any = False) -> np.ndarray:
         """A per-snapshot-row array spread over vehicle indices."""
@@ -206,6 +232,13 @@ class DecisionProcess(ABC):
 
     @abstractmethod
     def _outcomes(self, collided: set[int]) -> dict[int, Outcome]: ...
+
+
+def reward_scheme(name: str) -> RewardScheme:
+    """The reward scheme `name`, or one line naming the known ones."""
+    if name not in REWARD_SCHEMES:
+        raise UsageError(f"--rewards must be one of {', '.join(REWARD_SCHEMES)} (got {name!r})")
+    return REWARD_SCHEMES[name]
 
 
 def _actions_for(actions: dict[int, np.ndarray], agent: int, n: int) -> np.ndarray:
@@ -315,7 +348,7 @@ class HierarchicalProcess(DecisionProcess):
             a_low = np.clip(_actions_for(actions, agent, len(pick)), spec.low, spec.high)
             k = snap.index[pick]
             a = compose_action(self.upper_action[k], a_low, snap.speed[pick],
-                               self.table.status[pick] == HOLD, self.scenario.vehicles)
+                               self.config.held(self.table.status[pick]), self.scenario.vehicles)
             vehicles.append(k)
             speeds.append(snap.speed[pick] + a)
             self._acted[agent] = k
@@ -327,18 +360,21 @@ class HierarchicalProcess(DecisionProcess):
         clash, clashed = self._per_vehicle(self.table.clash), self._per_vehicle(self.table.clashed)
         hit = np.zeros(len(self.scenario.demand), bool)
         hit[list(collided)] = True
+        scheme, waiting = self.rewards, self._waiting_terms()
         out = {}
         for zone, agent in self.LOWER_OF_ZONE.items():
             k = self._acted[agent]
             stays = zone_now[k] == zone
-            out[agent] = Outcome(agent, k, lower_reward(stays, clash[k]), ~stays | hit[k],
-                                 truncated, hit[k])
+            reward = lower_reward(stays, clash[k]) + scheme.collided(hit[k])
+            out[agent] = Outcome(agent, k, reward, ~stays | hit[k], truncated, hit[k])
         # upper agents: one step reward per CAV with a running decision, summed over the period
         for zone, agent in self.UPPER_OF_ZONE.items():
             k = np.flatnonzero(self.upper_zone == zone)
             inside = zone_now[k] == zone
             left = ~inside & ~hit[k]
-            self.upper_reward[k] += upper_step_reward(inside, left, clashed[k])
+            self.upper_reward[k] += (upper_step_reward(inside, left, clashed[k])
+                                     + scheme.collided(hit[k])
+                                     + np.where(inside, waiting[k], 0.0))
             self.upper_steps[k] += 1
             done = ~inside | hit[k]
             ends = done | (self.upper_steps[k] >= N_RATIO) | truncated
@@ -390,7 +426,7 @@ class SingleLevelProcess(DecisionProcess):
     def take(self, actions: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         snap, rows = self.snap, self.rows
         a = np.clip(_actions_for(actions, SINGLE, len(rows)), *self.action_bounds(SINGLE))
-        a = np.where(self.table.status[rows] == HOLD, 0.0, a)
+        a = np.where(self.config.held(self.table.status[rows]), 0.0, a)
         speed = np.clip(snap.speed[rows] + a, 0.0, self.scenario.vehicles.max_speed)
         self._acted = snap.index[rows]
         return self._acted, speed
@@ -403,5 +439,6 @@ class SingleLevelProcess(DecisionProcess):
         k = self._acted
         stays = inside[k] & ~hit[k]
         reward = (upper_step_reward(stays, ~inside[k] & ~hit[k], clashed[k])
-                  + lower_reward(stays, clash[k]))
+                  + lower_reward(stays, clash[k]) + self.rewards.collided(hit[k])
+                  + self._waiting_terms()[k])
         return {SINGLE: Outcome(SINGLE, k, reward, ~stays, self.truncated, hit[k])}

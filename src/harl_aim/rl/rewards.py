@@ -1,8 +1,20 @@
 """HARL's rewards (the paper's equations for r'_t, r_t and the lower reward), per CAV, as
-arrays. Table-based: "clashed" and "clash" come from the expected reservation table; the
-collision signal from SUMO is kept apart and never folded into these."""
+arrays, and the reward schemes a learned method can be trained with.
+
+`paper`: the paper's rewards alone. They are table-based: "clashed" and "clash" come from the
+expected reservation table, and SUMO's collision signal ends an agent's task without a cost, so
+a collision is never dearer than a step in the zone. `safety` (the default for training, beyond
+the paper; docs/design.md, "Reward schemes") adds two terms to the paper's:
+- a collision costs `collision` in the step SUMO reports it, to every agent in charge of the CAV
+  then (the lower agent of its zone and the upper agent whose decision runs);
+- waiting is dear and grows dearer: a CAV slower than `wait_speed` in the zones pays, per step
+  of 0.5 s, `wait_cost` times the seconds it has been slow so far (up to `wait_cap` per step),
+  to the upper agent of its zone (the one that "lets the ego vehicle pass as fast as possible").
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,3 +35,33 @@ def lower_reward(in_zone: np.ndarray, clash: np.ndarray) -> np.ndarray:
     """-50 while the CAV would clash others in the table (asks for slots they hold), else 0."""
     return np.where(in_zone & clash, WOULD_CLASH, 0.0)
 
+
+@dataclass(frozen=True)
+class RewardScheme:
+    """The terms a scheme adds to the paper's rewards (all 0: the paper's alone)."""
+
+    name: str
+    collision: float = 0.0
+    """Cost of a collision, in the step SUMO reports it (a reward of -collision)."""
+    wait_speed: float = 1.0
+    """[m/s] below this speed a CAV in the zones is waiting."""
+    wait_cost: float = 0.0
+    """Cost per step per second waited so far."""
+    wait_cap: float = 0.0
+    """Largest waiting cost of one step."""
+
+    def collided(self, hit: np.ndarray) -> np.ndarray:
+        """The collision term of each CAV (0 or -collision)."""
+        return np.where(hit, -self.collision, 0.0)
+
+    def waiting(self, waited_s: np.ndarray) -> np.ndarray:
+        """The waiting term of each CAV, given the seconds it has been waiting so far."""
+        return -np.minimum(self.wait_cost * waited_s, self.wait_cap)
+
+
+REWARD_SCHEMES = {
+    "paper": RewardScheme("paper"),
+    "safety": RewardScheme("safety", collision=1000.0, wait_speed=1.0, wait_cost=0.1,
+                           wait_cap=5.0),
+}
+"""The reward schemes by name; `train --rewards` picks one."""
