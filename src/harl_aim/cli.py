@@ -39,6 +39,9 @@ class _Parser(argparse.ArgumentParser):
 
 OUT_RANGE = "a new or existing folder"
 NET_RANGE = "a .net.xml file with one intersection"
+PLUGIN_HELP = ("methods: {}; or a controller of your own as package.module:Class (imported "
+               "from the current folder or the installed packages), or offered by a package "
+               "under the entry-point group harl_aim.controllers")
 NET_GEOMETRY = ("approach_length", "exit_length", "lane_width", "speed_limit")
 """Scenario flags that shape the generated junction: a user's net has its own."""
 
@@ -60,6 +63,9 @@ def check_out(out: Path) -> None:
     """Refuse, before any work, an `--out` that is a file or a place that cannot be written;
     the check leaves nothing behind."""
     out = Path(out)
+    if ":" in str(out.resolve()):  # SUMO reads host:port into a path with a colon
+        raise UsageError(f"--out {out}: SUMO cannot write under a path with ':' in it; "
+                         "choose another folder")
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} is a file; give a folder (new or existing)")
     parent = out
@@ -131,7 +137,7 @@ def _add_grid_flags(parser: argparse.ArgumentParser, *, methods: str | None, flo
 
 
 def _parser() -> argparse.ArgumentParser:
-    from harl_aim.control import CONTROLLERS
+    from harl_aim.control import known_methods
     from harl_aim.experiments.reproduce import REPRODUCED
 
     p = _Parser(prog="harl-aim", description=__doc__.splitlines()[0])
@@ -163,14 +169,14 @@ def _parser() -> argparse.ArgumentParser:
                                   "window_start", "deadlock_after"])
     add_arguments(ev, ScenarioConfig, SCENARIO_FLAGS)
     _add_set(ev)
-    ev.epilog = "methods: " + ", ".join(sorted(CONTROLLERS))
+    ev.epilog = PLUGIN_HELP.format(", ".join(known_methods()))
 
     cp = sub.add_parser("compare", help="every method x flow x seed on Ray, one table per flow")
     cp.add_argument("--out", type=Path, required=True,
                     help="folder for runs and tables " + flag_spec("", OUT_RANGE, None))
     _add_grid_flags(cp, methods="", flows=True, shares=None)
     add_arguments(cp, ScenarioConfig, [f for f in SCENARIO_FLAGS if f != "flow"])
-    cp.epilog = "methods: " + ", ".join(sorted(CONTROLLERS))
+    cp.epilog = PLUGIN_HELP.format(", ".join(known_methods()))
 
     tr = sub.add_parser("train", help="train a learned method (harl or sac) on SUMO episodes")
     tr.add_argument("--out", type=Path, required=True,

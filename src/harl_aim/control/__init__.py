@@ -18,6 +18,7 @@ from harl_aim.control.base import (
     Controller,
     check_method,
     check_settings,
+    known_methods,
     learned_methods,
     make_controller,
     policy_method,
@@ -25,4 +26,5 @@ from harl_aim.control.base import (
 )
 
 __all__ = ["CONTROLLERS", "NO_COMMAND", "Command", "Controller", "check_method", "check_settings",
-           "learned_methods", "make_controller", "policy_method", "register_controller"]
+           "known_methods", "learned_methods", "make_controller", "policy_method",
+           "register_controller"]

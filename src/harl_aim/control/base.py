@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import os
+import sys
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from importlib import metadata
 from typing import Any, ClassVar
 
 import numpy as np
@@ -82,16 +86,70 @@ class Controller(ABC):
 
 CONTROLLERS: dict[str, Callable[[], Controller]] = {}
 
+ENTRY_POINT_GROUP = "harl_aim.controllers"
+"""The entry-point group under which other packages offer controllers: each entry point's name
+is a method name, its object a `Controller` subclass."""
+
 
 def register_controller(name: str) -> Callable[[type[Controller]], type[Controller]]:
     """Class decorator: make a controller available to `make_controller` and the CLI by name."""
     return register(CONTROLLERS, name, "controller", "name")
 
 
+def _entry_points() -> dict[str, metadata.EntryPoint]:
+    """The controllers other installed packages offer, by method name (not loaded yet)."""
+    return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def known_methods() -> list[str]:
+    """Every method name `--method` takes: ours, and those of installed plug-ins."""
+    return sorted(set(CONTROLLERS) | set(_entry_points()))
+
+
+def _load_plugin(name: str) -> None:
+    """Register the controller that `name` stands for outside this package: an entry point of
+    the group `harl_aim.controllers`, or `package.module:Class`, imported from the installed
+    packages or the current folder. The class is registered under `name` itself, so the runs
+    of a grid (each in a process of its own) find it again by the same name."""
+    points = _entry_points()
+    if name in points:
+        where = f"entry point {name!r} ({points[name].value})"
+        try:
+            cls = points[name].load()
+        except Exception as exc:  # a broken plug-in is the plug-in's fault, said in one line
+            raise UsageError(f"{where} failed to load: {type(exc).__name__}: {exc}") from None
+    else:
+        module_name, _, attr = name.partition(":")
+        where = f"--method {name}"
+        if not module_name or not attr or not module_name.replace(".", "_").isidentifier():
+            raise UsageError(f"unknown method {name!r}; known: {', '.join(known_methods())}, "
+                             "or package.module:Class for a controller of your own")
+        if os.getcwd() not in sys.path and "" not in sys.path:
+            sys.path.insert(0, os.getcwd())  # `harl-aim` is a script: its path lacks the cwd
+        try:
+            module = importlib.import_module(module_name)
+        except Exception as exc:
+            raise UsageError(f"{where}: cannot import {module_name!r} "
+                             f"({type(exc).__name__}: {exc})") from None
+        cls = module
+        for part in attr.split("."):
+            cls = getattr(cls, part, None)
+        if cls is None:
+            raise UsageError(f"{where}: module {module_name!r} has no {attr!r}")
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise UsageError(f"{where} is not a subclass of harl_aim.control.Controller")
+    if getattr(cls, "__abstractmethods__", None):
+        raise UsageError(f"{where} does not implement {', '.join(sorted(cls.__abstractmethods__))}")
+    CONTROLLERS[name] = cls
+    if not isinstance(cls.__dict__.get("name"), str):  # not registered by a name of its own
+        cls.name = name
+
+
 def check_method(name: str) -> None:
-    """Fail in one line unless `name` is a registered controller."""
+    """Fail in one line unless `name` is a registered controller, or one that a plug-in
+    offers (`package.module:Class`, or an entry point of `harl_aim.controllers`)."""
     if name not in CONTROLLERS:
-        raise UsageError(f"unknown method {name!r}; known: {', '.join(sorted(CONTROLLERS))}")
+        _load_plugin(name)
 
 
 def learned_methods() -> list[str]:

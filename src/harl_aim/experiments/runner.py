@@ -49,7 +49,9 @@ class RunSpec:
 
 
 def run_folder(out: Path, method: str, flow: float, seed: int) -> Path:
-    return out / "runs" / method / f"flow{flow:g}" / f"seed{seed}"
+    """A run's folder; a plug-in's `package.module:Class` is `package.module.Class` there,
+    since SUMO cannot write under a path with ':' in it."""
+    return out / "runs" / method.replace(":", ".") / f"flow{flow:g}" / f"seed{seed}"
 
 
 def is_complete(spec: RunSpec) -> bool:
