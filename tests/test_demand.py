@@ -1,4 +1,9 @@
-"""Seeded Poisson demand: rates, shares, determinism, and lane/movement consistency."""
+"""Seeded Poisson demand: rates, shares, determinism, lane/movement consistency, and demand files
+in every command."""
+
+import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -94,3 +99,43 @@ def test_bad_demand_files_are_one_line(default_scenario, tmp_path, text, says):
     with pytest.raises(UsageError) as err:
         file_demand(default_scenario.net, read_demand_file(path), 0.5, 600.0, 1)
     assert says in str(err.value) and "\n" not in str(err.value)
+
+
+DEMAND = "from,to,flow\nW2C,C2E,600\nE2C,C2W,300\nN2C,C2S,150\nW2C,C2N,100\n"
+
+
+def _cli(cwd, *args):
+    return subprocess.run([sys.executable, "-m", "harl_aim.cli", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_compare_and_sweep_take_a_demand_file(tmp_path):
+    """`compare` and `sweep` run a demand file in every run: folders and tables name it, a
+    complete run is reused, and a changed file runs again."""
+    (tmp_path / "d.csv").write_text(DEMAND)
+    short = ["--seeds", "1", "--duration", "30", "--warmup", "20", "--workers", "1",
+             "--no-progress"]
+    first = _cli(tmp_path, "compare", "--methods", "reservation", "--demand", "d.csv",
+                 "--out", "cmp", *short)
+    assert first.returncode == 0, first.stderr
+    assert "Demand d.csv, mean ± 95 % CI over 1 seeds" in first.stdout
+    run = tmp_path / "cmp/runs/reservation/demand/seed1"
+    config = json.loads((run / "config.json").read_text())
+    assert config["demand"].startswith("d.csv (sha256 ")
+    assert (tmp_path / "cmp/tables/demand.csv").read_text().startswith("demand,method,")
+    again = _cli(tmp_path, "compare", "--methods", "reservation", "--demand", "d.csv",
+                 "--out", "cmp", *short)
+    assert "1 runs: 1 already complete, 0 to run" in again.stdout
+    (tmp_path / "d.csv").write_text(DEMAND.replace("600", "700"))
+    changed = _cli(tmp_path, "compare", "--methods", "reservation", "--demand", "d.csv",
+                   "--out", "cmp", *short)
+    assert "1 runs: 0 already complete, 1 to run" in changed.stdout
+    sweep = _cli(tmp_path, "sweep", "--methods", "reservation", "--demand", "d.csv",
+                 "--hv-shares", "0,0.5", "--out", "sw", *short)
+    assert sweep.returncode == 0, sweep.stderr
+    assert (tmp_path / "sw/sweep/hv0.5/demand.md").read_text().startswith("Demand d.csv")
+    assert (tmp_path / "sw/sweep-demand.png").is_file()
+    for command, flag in (("compare", "--flows"), ("sweep", "--flow")):
+        bad = _cli(tmp_path, command, "--methods", "reservation", "--demand", "d.csv", flag,
+                   "450", "--out", "bad")
+        assert bad.returncode == 2 and f"{flag} and --demand both set the arrivals" in bad.stderr

@@ -88,7 +88,7 @@ def _add_demand(parser: argparse.ArgumentParser) -> None:
 
 
 def _check_demand_flags(ns: argparse.Namespace) -> None:
-    if flags := _given_flags(ns, ("flow", "turn_share", "mix_flows")):
+    if flags := _given_flags(ns, ("flow", "flows", "turn_share", "mix_flows")):
         raise UsageError(f"{flags} and --demand both set the arrivals; the demand file gives "
                          "each turn's flow (use --hv-share for the rows without hv_share)")
 
@@ -112,9 +112,8 @@ def _add_grid_flags(parser: argparse.ArgumentParser, *, methods: str | None, flo
         parser.add_argument("--methods", required=not methods, default=methods or None,
                             help="comma-separated method names "
                             + flag_spec("", "the methods listed below", methods or None))
-    if flows:
-        parser.add_argument("--flows", default=DEFAULT_FLOWS,
-                            help="comma-separated flows "
+    if flows:  # default None, so that --demand can tell whether --flows was given
+        parser.add_argument("--flows", help="comma-separated flows "
                             + flag_spec("veh/lane/h", "each in (0, 3600]", DEFAULT_FLOWS))
     if shares is not None:
         parser.add_argument("--hv-shares", "--hv-share", dest="hv_shares", default=shares,
@@ -175,6 +174,7 @@ def _parser() -> argparse.ArgumentParser:
     cp.add_argument("--out", type=Path, required=True,
                     help="folder for runs and tables " + flag_spec("", OUT_RANGE, None))
     _add_grid_flags(cp, methods="", flows=True, shares=None)
+    _add_demand(cp)
     add_arguments(cp, ScenarioConfig, [f for f in SCENARIO_FLAGS if f != "flow"])
     cp.epilog = PLUGIN_HELP.format(", ".join(known_methods()))
 
@@ -225,9 +225,10 @@ def _parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="methods against the share of HVs at one flow, and a plot")
     sw.add_argument("--out", type=Path, required=True,
                     help="folder for runs, tables and plot " + flag_spec("", OUT_RANGE, None))
-    sw.add_argument("--flow", type=float, default=900.0, help="arrival rate on each incoming "
-                    "lane " + flag_spec("veh/lane/h", "(0, 3600]", 900))
+    sw.add_argument("--flow", type=float, help="arrival rate on each incoming lane "
+                    + flag_spec("veh/lane/h", "(0, 3600]", 900))
     _add_grid_flags(sw, methods=",".join(REPRODUCED), flows=False, shares="0,0.2,0.5,0.8,1")
+    _add_demand(sw)
 
     co = sub.add_parser("collisions", help="what collided in runs of evaluate or compare: "
                         "counts by pair type, movement pair, conflict point, place")
@@ -270,7 +271,7 @@ def _grid(ns: argparse.Namespace, methods: tuple[str, ...], flows: tuple[float, 
                       run=from_args(RunConfig, ns), scenario=scenario or ScenarioConfig(),
                       checkpoints=_checkpoints(ns.checkpoint), settings=parse_settings(ns.set),
                       workers=ns.workers, address=ns.address, progress=not ns.no_progress,
-                      net=getattr(ns, "net", None))
+                      net=getattr(ns, "net", None), demand=getattr(ns, "demand", None))
 
 
 def _log(text: str, err: bool = False) -> None:
@@ -328,8 +329,10 @@ def _cmd_evaluate(ns: argparse.Namespace) -> None:
 def _cmd_compare(ns: argparse.Namespace) -> int:
     from harl_aim.experiments.grid import Interrupted, compare
 
-    grid = _grid(ns, _list(ns.methods, str, "--methods"), _list(ns.flows, float, "--flows"),
-                 None, from_args(ScenarioConfig, ns))
+    flows = _list(ns.flows, float, "--flows") if ns.flows else \
+        (ScenarioConfig().flow,) if ns.demand else tuple(FLOW_LEVELS.values())
+    grid = _grid(ns, _list(ns.methods, str, "--methods"), flows, None,
+                 from_args(ScenarioConfig, ns))
     try:
         rc, tables = compare(grid, ns.out, _log)
     except Interrupted as exc:
@@ -346,7 +349,7 @@ def _cmd_reproduce(ns: argparse.Namespace) -> int:
     from harl_aim.experiments.reproduce import REPRODUCED, reproduce, train_policies
 
     train_cfg = from_args(TrainConfig, ns)  # checked even when only --train uses it
-    flows = _list(ns.flows, float, "--flows")
+    flows = _list(ns.flows or DEFAULT_FLOWS, float, "--flows")
     shares = _list(ns.hv_shares, float, "--hv-shares")
 
     # with --train the learned methods join once trained: the rest of the grid is checked now,
@@ -373,7 +376,7 @@ def _cmd_sweep(ns: argparse.Namespace) -> int:
     from harl_aim.experiments.grid import Interrupted
     from harl_aim.experiments.sweep import sweep
 
-    grid = _grid(ns, _list(ns.methods, str, "--methods"), (ns.flow,),
+    grid = _grid(ns, _list(ns.methods, str, "--methods"), (ns.flow or 900.0,),
                  _list(ns.hv_shares, float, "--hv-shares"))
     try:
         rc, tables, plot = sweep(grid, ns.out, _log)

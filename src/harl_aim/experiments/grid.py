@@ -24,6 +24,7 @@ from harl_aim.experiments import runner
 from harl_aim.experiments.runner import RunSpec, run_folder
 from harl_aim.report.compare_tables import collect, write_tables
 from harl_aim.scenario import FLOW_LEVELS, ScenarioConfig
+from harl_aim.scenario.demand import read_demand_file
 from harl_aim.scenario.netfile import read_net
 
 Log = Callable[..., None]
@@ -64,11 +65,19 @@ class GridConfig:
     progress: bool = True
     net: Path | None = None
     """A user's single-intersection net for every run (None: the generated junction)."""
+    demand: Path | None = None
+    """A user's demand file for every run instead of Poisson arrivals at each flow; the grid
+    then has one entry in `flows`, which sets no arrivals."""
 
     def __post_init__(self) -> None:
         check_fields(self)
         if self.net is not None:
             read_net(self.net)  # a bad file fails in one line before any run starts
+        if self.demand is not None:
+            read_demand_file(self.demand)
+            if len(self.flows) != 1:
+                raise UsageError("a grid with a demand file has no flows to vary: the file "
+                                 "gives each turn's flow")
         if not self.methods or not self.flows:
             raise UsageError("a grid needs at least one method and one flow")
         for flow in self.flows:
@@ -105,8 +114,10 @@ class GridConfig:
                     for seed in range(1, self.seeds + 1):
                         specs.append(RunSpec(
                             method, flow, seed, override(self.run, method=method, seed=seed),
-                            scenario, run_folder(folder, method, flow, seed),
-                            self.checkpoints.get(method), self.settings, self.net))
+                            scenario, run_folder(folder, method, flow, seed,
+                                                 self.demand is not None),
+                            self.checkpoints.get(method), self.settings, self.net,
+                            self.demand))
         return specs
 
 
@@ -157,4 +168,5 @@ def compare(grid: GridConfig, out: Path, log: Log) -> tuple[int, list[Path]]:
     out/tables; the exit code and the Markdown tables."""
     specs = grid.specs(out)
     rc = run_grid(grid, specs, grid.outs(out), log)
-    return rc, write_tables(out / "tables", collect(complete_runs(specs)), grid.seeds)
+    return rc, write_tables(out / "tables", collect(complete_runs(specs)), grid.seeds,
+                            grid.demand)

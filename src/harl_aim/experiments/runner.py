@@ -22,7 +22,7 @@ from pathlib import Path
 from harl_aim.cluster import init_ray
 from harl_aim.control import make_controller
 from harl_aim.control.learned import policy_identity
-from harl_aim.evaluate import RunConfig, evaluate
+from harl_aim.evaluate import RunConfig, demand_identity, evaluate
 from harl_aim.io import atomic_write_text
 from harl_aim.metrics.aggregate import Summary
 from harl_aim.scenario import ScenarioConfig
@@ -42,16 +42,21 @@ class RunSpec:
     """The controllers' `--set` values ({prefix: {key: text}})."""
     net: Path | None = None
     """A user's net (None: the generated junction)."""
+    demand: Path | None = None
+    """A user's demand file (None: Poisson arrivals at `flow` on every lane)."""
 
     @property
     def label(self) -> str:
-        return f"{self.method} flow={self.flow:g} seed={self.seed}"
+        arrivals = f"demand={self.demand.name}" if self.demand else f"flow={self.flow:g}"
+        return f"{self.method} {arrivals} seed={self.seed}"
 
 
-def run_folder(out: Path, method: str, flow: float, seed: int) -> Path:
-    """A run's folder; a plug-in's `package.module:Class` is `package.module.Class` there,
-    since SUMO cannot write under a path with ':' in it."""
-    return out / "runs" / method.replace(":", ".") / f"flow{flow:g}" / f"seed{seed}"
+def run_folder(out: Path, method: str, flow: float, seed: int, demand: bool = False) -> Path:
+    """A run's folder: by flow, or `demand/` for the runs of a demand file. A plug-in's
+    `package.module:Class` is `package.module.Class` there, since SUMO cannot write under a
+    path with ':' in it."""
+    return (out / "runs" / method.replace(":", ".") / ("demand" if demand else f"flow{flow:g}")
+            / f"seed{seed}")
 
 
 def is_complete(spec: RunSpec) -> bool:
@@ -67,7 +72,7 @@ def is_complete(spec: RunSpec) -> bool:
             and config.get("scenario") == dataclasses.asdict(spec.scenario)
             and config.get("policy") == policy_identity(spec.method, spec.checkpoint)
             and config.get("net") == (str(spec.net) if spec.net else "generated")
-            and config.get("demand", "poisson") == "poisson"
+            and config.get("demand", "poisson") == demand_identity(spec.demand)
             and config.get("controller") == controller_settings(
                 spec.method, spec.checkpoint, json.dumps(spec.settings, sort_keys=True))
             and (spec.folder / "vehicles.csv").is_file()
@@ -88,7 +93,7 @@ def execute(spec: RunSpec) -> dict:
     started = time.perf_counter()
     try:
         summary = evaluate(spec.run, spec.scenario, scratch, checkpoint=spec.checkpoint,
-                           settings=spec.settings, net_file=spec.net)
+                           settings=spec.settings, net_file=spec.net, demand_file=spec.demand)
         wall = time.perf_counter() - started
         atomic_write_text(scratch / "run.log", f"{spec.label}\nfinished in {wall:.1f} s wall\n"
                           f"{json.dumps(dataclasses.asdict(summary), indent=2)}\n")

@@ -21,7 +21,8 @@ def sweep(grid: GridConfig, out: Path, log: Log) -> tuple[int, list[tuple[float,
     for h in grid.hv_shares:
         mine = [s for s in specs if s.scenario.hv_share == h]
         results = collect(complete_runs(mine))
-        (table,) = write_tables(out / "sweep" / f"hv{h:g}", results, grid.seeds)
+        (table,) = write_tables(out / "sweep" / f"hv{h:g}", results, grid.seeds, grid.demand)
         tables.append((h, table))
         by_share[h] = results.get(flow, {})
-    return rc, tables, plot_sweep(by_share, flow, out / f"sweep-flow{flow:g}.png")
+    name = "demand" if grid.demand else f"flow{flow:g}"
+    return rc, tables, plot_sweep(by_share, flow, out / f"sweep-{name}.png", grid.demand)

@@ -36,9 +36,15 @@ def fmt_cell(mean: float, half: float, fmt: str, pm: str) -> str:
     return text if half != half else f"{text}{pm}{f.format(half)}"
 
 
-def markdown(flow: float, by_method: dict[str, list[dict]], n_seeds: int) -> str:
+def arrivals(flow: float, demand: Path | None) -> str:
+    """What the runs of a table arrived by, for its title."""
+    return f"Demand {demand}" if demand else f"Flow {flow:g} veh/lane/h"
+
+
+def markdown(flow: float, by_method: dict[str, list[dict]], n_seeds: int,
+             demand: Path | None = None) -> str:
     header = ["method", *(name for name, _, _ in COLUMNS)]
-    lines = [f"Flow {flow:g} veh/lane/h, mean ± 95 % CI over {n_seeds} seeds", "",
+    lines = [f"{arrivals(flow, demand)}, mean ± 95 % CI over {n_seeds} seeds", "",
              "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for method, rows in by_method.items():
         row = [fmt_cell(m, h, fmt, " ± ") for (m, h), (_, _, fmt) in zip(cells(rows), COLUMNS)]
@@ -46,18 +52,19 @@ def markdown(flow: float, by_method: dict[str, list[dict]], n_seeds: int) -> str
     return "\n".join(lines) + "\n"
 
 
-def csv_text(flow: float, by_method: dict[str, list[dict]]) -> str:
+def csv_text(flow: float, by_method: dict[str, list[dict]], demand: Path | None = None) -> str:
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(["flow_veh_per_lane_h", "method", "seeds",
+    w.writerow(["demand" if demand else "flow_veh_per_lane_h", "method", "seeds",
                 *(x for _, attr, _ in COLUMNS for x in (attr, f"{attr}_ci95"))])
     for method, rows in by_method.items():
-        w.writerow([f"{flow:g}", method, len(rows),
+        w.writerow([str(demand) if demand else f"{flow:g}", method, len(rows),
                     *(f"{v:.6g}" for pair in cells(rows) for v in pair)])
     return out.getvalue()
 
 
-def latex(flow: float, by_method: dict[str, list[dict]], n_seeds: int) -> str:
+def latex(flow: float, by_method: dict[str, list[dict]], n_seeds: int,
+          demand: Path | None = None) -> str:
     names = {"C [1/h]": "$C$ [1/h]", "t_cross [s]": "$t_{cross}$ [s]",
              "std_t [s]": "$std_t$ [s]", "F [ml/veh]": "$F$ [ml/veh]"}
     head = " & ".join(["Method", *(names.get(n, n) for n, _, _ in COLUMNS)])
@@ -66,21 +73,23 @@ def latex(flow: float, by_method: dict[str, list[dict]], n_seeds: int) -> str:
         row = [fmt_cell(m, h, fmt, r" $\pm$ ")
                for (m, h), (_, _, fmt) in zip(cells(rows), COLUMNS)]
         body.append(" & ".join([method.replace("_", r"\_"), *row]) + r" \\")
+    title = arrivals(flow, demand).replace("_", r"\_")
     return "\n".join([
         r"\begin{table}[h]", r"\centering",
-        rf"\caption{{Flow {flow:g} veh/lane/h, mean $\pm$ 95\,\% CI over {n_seeds} seeds}}",
+        rf"\caption{{{title}, mean $\pm$ 95\,\% CI over {n_seeds} seeds}}",
         r"\begin{tabular}{l" + "c" * len(COLUMNS) + "}", r"\toprule", head + r" \\",
         r"\midrule", *body, r"\bottomrule", r"\end{tabular}", r"\end{table}", ""])
 
 
 def write_tables(folder: Path, results: dict[float, dict[str, list[dict]]],
-                 n_seeds: int) -> list[Path]:
-    """Write flow<F>.md/.csv/.tex for every flow into `folder`; returns the Markdown paths."""
+                 n_seeds: int, demand: Path | None = None) -> list[Path]:
+    """Write flow<F>.md/.csv/.tex for every flow into `folder` (demand.* for the runs of a
+    demand file); returns the Markdown paths."""
     written = []
     for flow, by_method in sorted(results.items()):
-        stem = folder / f"flow{flow:g}"
-        atomic_write_text(stem.with_suffix(".md"), markdown(flow, by_method, n_seeds))
-        atomic_write_text(stem.with_suffix(".csv"), csv_text(flow, by_method))
-        atomic_write_text(stem.with_suffix(".tex"), latex(flow, by_method, n_seeds))
+        stem = folder / ("demand" if demand else f"flow{flow:g}")
+        atomic_write_text(stem.with_suffix(".md"), markdown(flow, by_method, n_seeds, demand))
+        atomic_write_text(stem.with_suffix(".csv"), csv_text(flow, by_method, demand))
+        atomic_write_text(stem.with_suffix(".tex"), latex(flow, by_method, n_seeds, demand))
         written.append(stem.with_suffix(".md"))
     return written

@@ -101,9 +101,11 @@ def plot_bars(results: dict[float, dict[str, list[dict]]], out: Path, title: str
     return _save(fig, out)
 
 
-def plot_sweep(results: dict[float, dict[str, list[dict]]], flow: float, out: Path) -> Path:
+def plot_sweep(results: dict[float, dict[str, list[dict]]], flow: float, out: Path,
+               demand: Path | None = None) -> Path:
     """C, t_cross and F against the share of CAVs (1 - HV share), one line per method;
-    `results` maps HV share -> method -> the metrics of each seed."""
+    `results` maps HV share -> method -> the metrics of each seed; `demand`: the runs' demand
+    file (then `flow` set no arrivals)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -125,7 +127,8 @@ def plot_sweep(results: dict[float, dict[str, list[dict]]], flow: float, out: Pa
         ax.set_title(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"{flow:g} veh/lane/h, mean and 95 % CI over seeds")
+    fig.suptitle(f"{f'demand {demand}' if demand else f'{flow:g} veh/lane/h'}, mean and 95 % "
+                 "CI over seeds")
     fig.tight_layout()
     return _save(fig, out)
 
