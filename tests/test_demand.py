@@ -139,3 +139,88 @@ def test_compare_and_sweep_take_a_demand_file(tmp_path):
         bad = _cli(tmp_path, command, "--methods", "reservation", "--demand", "d.csv", flag,
                    "450", "--out", "bad")
         assert bad.returncode == 2 and f"{flag} and --demand both set the arrivals" in bad.stderr
+
+
+ROUTES = """<routes>
+    <vType id="hv"/>
+    <route id="we" edges="W2C C2E"/>
+    <flow id="even" route="we" begin="0" end="600" vehsPerHour="720"/>
+    <flow id="poisson" from="E2C" to="C2W" begin="100" end="20000" period="exp(0.1)"
+          type="cav"/>
+    <flow id="tries" begin="0" probability="0.05" type="hv"><route edges="N2C C2S"/></flow>
+    <flow id="count" from="S2C" to="C2E" begin="50" end="650" number="30"/>
+    <flow id="capped" from="N2C" to="C2E" begin="0" period="10" number="7"/>
+    <vehicle id="solo" depart="12.5"><route edges="S2C C2N"/></vehicle>
+    <trip id="t" depart="20" from="W2C" to="C2N"/>
+</routes>
+"""
+
+
+def test_a_route_file_keeps_each_flows_own_timing(default_scenario, tmp_path):
+    """SUMO's flows as SUMO times them: equal gaps for vehsPerHour, number and period, Poisson
+    for period="exp(r)", one try a second for probability; types hv/cav fix the kind."""
+    from harl_aim.scenario.demand import file_demand, read_demand_file
+
+    path = tmp_path / "routes.rou.xml"
+    path.write_text(ROUTES)
+    net, end = default_scenario.net, 20_000.0
+    d = file_demand(net, read_demand_file(path), hv_share=0.5, end_time=end, seed=2)
+    turn: dict[tuple[str, str], np.ndarray] = {}
+    for m in net.movements:
+        turn.setdefault((m.from_edge, m.to_edge), []).append(m.index)
+
+    def on(a, b):
+        return np.isin(d.movement, turn[a, b])
+
+    even = d.depart[on("W2C", "C2E")]
+    np.testing.assert_allclose(even, np.arange(120) * 5.0)  # 720 veh/h from 0 until 600 s
+    count = d.depart[on("S2C", "C2E")]
+    np.testing.assert_allclose(count, 50.0 + np.arange(30) * 20.0)  # 30 over [50, 650)
+    np.testing.assert_allclose(d.depart[on("N2C", "C2E")], np.arange(7) * 10.0)
+    poisson = d.depart[on("E2C", "C2W")]
+    n = 0.1 * (end - 100)
+    assert abs(len(poisson) - n) < 4 * np.sqrt(n) and poisson.min() >= 100
+    assert not d.is_hv[on("E2C", "C2W")].any()
+    tries = d.depart[on("N2C", "C2S")]
+    assert abs(len(tries) - 0.05 * end) < 4 * np.sqrt(0.05 * end)
+    assert np.all(tries == np.round(tries)) and d.is_hv[on("N2C", "C2S")].all()
+    assert d.depart[on("S2C", "C2N")].tolist() == [12.5]
+    assert d.depart[on("W2C", "C2N")].tolist() == [20.0]
+    untyped = on("W2C", "C2E") | on("S2C", "C2E")
+    assert 0.3 < d.is_hv[untyped].mean() < 0.7  # drawn by --hv-share 0.5
+
+
+def test_a_route_file_runs_as_is(tmp_path):
+    (tmp_path / "r.rou.xml").write_text(ROUTES)
+    run = _cli(tmp_path, "evaluate", "--method", "sumo-priority", "--demand", "r.rou.xml",
+               "--duration", "60", "--warmup", "20", "--out", "out")
+    assert run.returncode == 0, run.stderr
+    assert "sumo-priority at demand r.rou.xml" in run.stdout
+    assert json.loads((tmp_path / "out/metrics.json").read_text())["vehicles_measured"] > 10
+
+
+@pytest.mark.parametrize(("text", "says"), [
+    ("<routes><flow id='f'", "is not valid XML"),
+    ("<net/>", "is not a SUMO route file (its root is <net>"),
+    ("<routes><vType id='x'/></routes>", "has no <flow>, <vehicle> or <trip>"),
+    ("<routes><trip id='t' from='W2C' to='C2E'/></routes>", "<trip id='t'>: needs depart"),
+    ("<routes><trip id='t' depart='triggered' from='W2C' to='C2E'/></routes>",
+     "depart must be a number of seconds"),
+    ("<routes><flow id='f' from='W2C' to='C2E' period='2' probability='0.1'/></routes>",
+     "needs exactly one of vehsPerHour, period, probability, number"),
+    ("<routes><flow id='f' from='W2C' to='C2E' probability='2'/></routes>",
+     "probability must be (0, 1]"),
+    ("<routes><flow id='f' route='r' vehsPerHour='5'/></routes>", "route 'r' is not defined"),
+    ("<routes><flow id='f' from='W2C' vehsPerHour='5'/></routes>", "needs a route of at least"),
+    ("<routes><flow id='f' from='W2C' to='C2W' vehsPerHour='5'/></routes>",
+     "turn W2C -> C2W is not a turn of this net"),
+])
+def test_bad_route_files_are_one_line(default_scenario, tmp_path, text, says):
+    from harl_aim.errors import UsageError
+    from harl_aim.scenario.demand import file_demand, read_demand_file
+
+    path = tmp_path / "bad.rou.xml"
+    path.write_text(text)
+    with pytest.raises(UsageError) as err:
+        file_demand(default_scenario.net, read_demand_file(path), 0.5, 600.0, 1)
+    assert says in str(err.value) and "\n" not in str(err.value)

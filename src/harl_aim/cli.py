@@ -83,8 +83,9 @@ def check_out(out: Path) -> None:
 def _add_demand(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--demand", type=Path, help="your own flows per turn instead of "
                         "--flow on every lane: a CSV with columns from,to,flow [veh/h] and "
-                        "optionally hv_share (docs/metrics.md, 'Demand files') "
-                        + flag_spec("", "a CSV file", "Poisson arrivals at --flow"))
+                        "optionally hv_share, or a SUMO route file (.xml) whose flows keep "
+                        "their own timing (docs/metrics.md, 'Demand files') "
+                        + flag_spec("", "a .csv or .rou.xml file", "Poisson arrivals at --flow"))
 
 
 def _check_demand_flags(ns: argparse.Namespace) -> None:
