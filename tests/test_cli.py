@@ -169,6 +169,8 @@ def test_scenario_build_and_evaluate_on_a_users_net(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "movements: 16, conflict points: 44" in proc.stdout
     assert "movement  0: " in proc.stdout and " straight" in proc.stdout and " left" in proc.stdout
+    turns = proc.stdout.split("turns (from,to of a --demand file): ")[1].split()
+    assert len(turns) == 12 and "W2C,C2E" in turns  # 4 approaches x 3 turns
     net = tmp_path / "sc" / "intersection.net.xml"
     assert (tmp_path / "sc" / "scenario.sumocfg").exists()
     proc = harl_aim("evaluate", "--method", "sumo-priority", "--net", str(net), "--duration",

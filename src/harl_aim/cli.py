@@ -296,6 +296,8 @@ def _cmd_scenario_build(ns: argparse.Namespace) -> None:
           f"conflict points: {sc.conflicts.count}")
     for m in sc.net.movements:  # the indices vehicles.csv and the tables use
         print(f"  movement {m.index:2d}: {m.name}")
+    turns = dict.fromkeys(f"{m.from_edge},{m.to_edge}" for m in sc.net.movements)
+    print(f"turns (from,to of a --demand file): {' '.join(turns)}")
 
 
 def _cmd_evaluate(ns: argparse.Namespace) -> None:
