@@ -223,22 +223,54 @@ def test_set_changes_the_controller_and_config_json_records_it(tmp_path):
         assert not (tmp_path / "bad").exists()
 
 
-@pytest.mark.sumo
-def test_ctrl_c_during_evaluate_is_one_line_130_and_leaves_no_folder(tmp_path):
+def _interrupt_evaluate(out: Path, *args: str) -> tuple[int, str]:
+    """Start `evaluate --out out ARGS`, press Ctrl-C once it simulates; exit code, stderr."""
     import signal
-    import time
 
-    out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "harl_aim.cli", "evaluate", "--method",
-                             "reservation", "--duration", "3600", "--out", str(out)],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen([sys.executable, "-m", "harl_aim.cli", "evaluate", "--out", str(out),
+                             *args], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    while time.time() < deadline and not (out / "scenario" / "scenario.sumocfg").is_file():
+    deadline = time.time() + 120  # the run writes into a scratch folder beside --out
+    while time.time() < deadline and not list(
+            out.parent.glob(f".{out.name}.tmp-*/scenario/scenario.sumocfg")):
         time.sleep(0.2)
     time.sleep(2.0)  # simulating by now
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    return proc.returncode, err
+
+
+@pytest.mark.sumo
+def test_ctrl_c_during_evaluate_is_one_line_130_and_leaves_no_folder(tmp_path):
+    out = tmp_path / "run"
+    code, err = _interrupt_evaluate(out, "--method", "reservation", "--duration", "3600")
+    assert code == 130, err
     assert err.strip().splitlines() == ["harl-aim: interrupted"]
-    assert not out.exists()
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+@pytest.mark.sumo
+def test_evaluate_keeps_the_same_results_refuses_others_and_force_replaces(tmp_path):
+    out = tmp_path / "run"
+    short = ["--duration", "30", "--warmup", "10"]
+    first = harl_aim("evaluate", "--method", "fixed-time", "--out", str(out), *short)
+    assert first.returncode == 0, first.stderr
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    again = harl_aim("evaluate", "--method", "fixed-time", "--out", str(out), *short)
+    assert again.returncode == 0 and "already holds the complete results" in again.stdout
+    other = harl_aim("evaluate", "--method", "lqf", "--out", str(out), *short)
+    assert other.returncode == 2
+    assert "holds other results" in other.stderr and "--force" in other.stderr
+    # Ctrl-C during a --force run leaves the old results exactly as they were
+    code, err = _interrupt_evaluate(out, "--method", "lqf", "--duration", "3600", "--force")
+    assert code == 130, err
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no scratch left
+    forced = harl_aim("evaluate", "--method", "lqf", "--out", str(out), *short, "--force")
+    assert forced.returncode == 0, forced.stderr
+    assert json.loads((out / "metrics.json").read_text())["method"] == "lqf"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    # the moved folder still runs in SUMO: its configuration names its files relative to it
+    sumocfg = (out / "scenario" / "scenario.sumocfg").read_text()
+    assert str(tmp_path) not in sumocfg and "intersection.net.xml" in sumocfg

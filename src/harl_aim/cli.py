@@ -156,7 +156,10 @@ def _parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="run one method on the scenario and print its metrics")
     ev.add_argument("--out", type=Path, required=True,
-                    help="folder for results " + flag_spec("", OUT_RANGE, None))
+                    help="folder for results; one that holds the complete results of the same "
+                    "settings is kept " + flag_spec("", OUT_RANGE, None))
+    ev.add_argument("--force", action="store_true", help="replace what --out holds, other "
+                    "results or the same " + flag_spec("", "on/off", "off"))
     ev.add_argument("--net", type=Path, help="your own single-intersection SUMO net "
                     + flag_spec("", NET_RANGE, "the generated junction"))
     _add_demand(ev)
@@ -314,7 +317,7 @@ def _cmd_evaluate(ns: argparse.Namespace) -> None:
         check_gui()
     started = time.perf_counter()
     summary = evaluate(run, cfg, ns.out, gui=ns.gui, net_file=ns.net, checkpoint=ns.checkpoint,
-                       settings=settings, demand_file=ns.demand)
+                       settings=settings, demand_file=ns.demand, force=ns.force, log=_log)
     arrivals = f"demand {ns.demand}" if ns.demand else f"{cfg.flow:g} veh/lane/h"
     print(f"{run.method} at {arrivals}, HV share {cfg.hv_share:g}, "
           f"{run.duration:g} s measured after {run.warmup:g} s warm-up, seed {run.seed} "

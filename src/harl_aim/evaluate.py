@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
+import os
 import shutil
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from harl_aim.config import check_fields, param
 from harl_aim.control import Controller, make_controller
 from harl_aim.control.learned import policy_identity
+from harl_aim.errors import UsageError
 from harl_aim.io import atomic_write_json, atomic_write_text
 from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
@@ -18,6 +22,8 @@ from harl_aim.metrics.collisions import collision_rows, collisions_csv
 from harl_aim.metrics.recorder import DEADLOCK_AFTER_S
 from harl_aim.metrics.trace import Trace
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
+from harl_aim.scenario.config import VehicleSpec
+from harl_aim.scenario.demand import read_demand_file
 from harl_aim.sim.simulation import Simulation
 from harl_aim.sim.snapshot import Snapshot
 
@@ -94,43 +100,95 @@ def control_step(sim: Simulation, controller: Controller, rec: Recorder) -> Snap
     return snap
 
 
+RESULT_FILES = ("vehicles.csv", "collisions.csv", "config.json", "metrics.json")
+"""What a complete run's folder holds (and trace.csv when it was traced)."""
+
+
 def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
              net_file: Path | None = None, checkpoint: str | None = None,
              settings: dict[str, dict[str, str]] | None = None,
-             trace: Trace | None = None, demand_file: Path | None = None) -> Summary:
+             trace: Trace | None = None, demand_file: Path | None = None,
+             force: bool = False, log: Callable[[str], None] | None = None) -> Summary:
     """Evaluate one method once and write vehicles.csv, collisions.csv, metrics.json and
     config.json to `out`;
     `checkpoint` is the policy of a learned method (default: the shipped one), `settings` the
     controller's `--set` values, `demand_file` a user's flows per turn; with a `trace`, also
-    trace.csv."""
+    trace.csv.
+
+    The run is written into a scratch folder beside `out` and renamed into place when complete,
+    so a failure or Ctrl-C leaves `out` as it was. An `out` that already holds the complete
+    results of the same settings is kept and its summary returned (and `log` told so); one that
+    holds anything else is refused unless `force`, which replaces it."""
     # an unknown name, a bad setting or an unreadable policy fails before anything is written
     controller = make_controller(run.method, checkpoint, settings)
+    if demand_file is not None:
+        read_demand_file(demand_file)  # a bad file is one line before its digest is taken
+    config = {
+        "run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
+        "vehicles": dataclasses.asdict(VehicleSpec()),
+        "net": str(net_file) if net_file else "generated", "demand": demand_identity(demand_file),
+        "controller": controller.settings(),
+        **({"policy": policy} if (policy := policy_identity(run.method, checkpoint)) else {})}
     out = Path(out)
-    fresh = not out.exists()
+    if out.exists() and any(out.iterdir()):
+        summary = reusable(out, config, traced=trace is not None)
+        if summary is not None and not force:
+            if log is not None:
+                log(f"{out} already holds the complete results of these settings: kept "
+                    "(--force runs again)")
+            return summary
+        if not force:
+            raise UsageError(f"--out {out} holds other results (not a complete run with these "
+                             "settings); choose another folder, or add --force to replace them")
+    scratch = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    shutil.rmtree(scratch, ignore_errors=True)
     try:
-        scenario = build_scenario(scenario_cfg, out / "scenario", end_time=run.end_time,
+        scenario = build_scenario(scenario_cfg, scratch / "scenario", end_time=run.end_time,
                                   seed=run.seed, step_length=run.step_length, net_file=net_file,
                                   demand_file=demand_file)
         rec = run_scenario(scenario, controller, run, gui=gui, trace=trace)
-    except BaseException:
-        if fresh:  # a run refused or stopped before its results: leave nothing behind
-            shutil.rmtree(out, ignore_errors=True)
+        if trace is not None:
+            trace.write(scratch / "trace.csv")
+        summary = summarize(rec, run.warmup, run.end_time)
+        demand = scenario.demand
+        atomic_write_text(scratch / "vehicles.csv", vehicles_csv(
+            rec, demand.movement, demand.is_hv, demand.depart, run.warmup,
+            [m.name for m in scenario.net.movements]))
+        atomic_write_text(scratch / "collisions.csv",
+                          collisions_csv(collision_rows(rec, scenario, run.method)))
+        atomic_write_json(scratch / "config.json", config)
+        atomic_write_json(scratch / "metrics.json", {"method": run.method,
+                                                     **summary_dict(summary),
+                                                     **controller.report()})
+        _move_into_place(scratch, out)
+    except BaseException:  # refused, failed or stopped: nothing of this run is left
+        shutil.rmtree(scratch, ignore_errors=True)
         raise
-    if trace is not None:
-        trace.write(out / "trace.csv")
-    summary = summarize(rec, run.warmup, run.end_time)
-    demand = scenario.demand
-    atomic_write_text(out / "vehicles.csv", vehicles_csv(
-        rec, demand.movement, demand.is_hv, demand.depart, run.warmup,
-        [m.name for m in scenario.net.movements]))
-    atomic_write_text(out / "collisions.csv",
-                      collisions_csv(collision_rows(rec, scenario, run.method)))
-    atomic_write_json(out / "config.json", {
-        "run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
-        "vehicles": dataclasses.asdict(scenario.vehicles),
-        "net": str(net_file) if net_file else "generated", "demand": demand_identity(demand_file),
-        "controller": controller.settings(),
-        **({"policy": policy} if (policy := policy_identity(run.method, checkpoint)) else {})})
-    atomic_write_json(out / "metrics.json", {"method": run.method, **summary_dict(summary),
-                                             **controller.report()})
     return summary
+
+
+def reusable(out: Path, config: dict, traced: bool = False) -> Summary | None:
+    """The summary of the complete run in `out` when it was made with exactly `config` (and
+    traced, if `traced`), else None."""
+    try:
+        if json.loads((out / "config.json").read_text()) != json.loads(json.dumps(config)):
+            return None
+        metrics = json.loads((out / "metrics.json").read_text())
+        if not all((out / name).is_file() for name in RESULT_FILES) or \
+                (traced and not (out / "trace.csv").is_file()):
+            return None
+        return Summary(**{f.name: metrics[f.name] for f in dataclasses.fields(Summary)})
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _move_into_place(scratch: Path, out: Path) -> None:
+    """Rename the finished `scratch` to `out`; what `out` held before goes only then."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        os.replace(out, old)
+        os.replace(scratch, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(scratch, out)

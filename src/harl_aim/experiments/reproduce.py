@@ -138,7 +138,7 @@ def trace_plots(grid: GridConfig, out: Path, share_out: Path) -> list[Path]:
                               grid.checkpoints.get(method), grid.settings)
         if not (runner.is_complete(spec) and (folder / "trace.csv").is_file()):
             evaluate(run, scenario_cfg, folder, checkpoint=spec.checkpoint,
-                     settings=grid.settings, trace=Trace(run.warmup, run.end_time))
+                     settings=grid.settings, trace=Trace(run.warmup, run.end_time), force=True)
         net = read_net(folder / "scenario" / "intersection.net.xml")
         vehicle_length = json.loads((folder / "config.json").read_text())["vehicles"]["length"]
         trace = read_trace(folder / "trace.csv")

@@ -11,7 +11,6 @@ import contextlib
 import dataclasses
 import functools
 import json
-import os
 import shutil
 import signal
 import time
@@ -87,22 +86,18 @@ def controller_settings(method: str, checkpoint: str | None, settings: str) -> d
 
 
 def execute(spec: RunSpec) -> dict:
-    """Run one spec into a scratch folder, then move it into place; never raises."""
-    scratch = spec.folder.with_name(f".{spec.folder.name}.tmp-{os.getpid()}")
-    shutil.rmtree(scratch, ignore_errors=True)
+    """Run one spec; `evaluate` writes it into a scratch folder beside its folder and renames
+    it into place when complete (replacing an incomplete or outdated one). Never raises."""
     started = time.perf_counter()
     try:
-        summary = evaluate(spec.run, spec.scenario, scratch, checkpoint=spec.checkpoint,
-                           settings=spec.settings, net_file=spec.net, demand_file=spec.demand)
+        summary = evaluate(spec.run, spec.scenario, spec.folder, checkpoint=spec.checkpoint,
+                           settings=spec.settings, net_file=spec.net, demand_file=spec.demand,
+                           force=True)
         wall = time.perf_counter() - started
-        atomic_write_text(scratch / "run.log", f"{spec.label}\nfinished in {wall:.1f} s wall\n"
-                          f"{json.dumps(dataclasses.asdict(summary), indent=2)}\n")
-        if spec.folder.exists():
-            shutil.rmtree(spec.folder)
-        os.replace(scratch, spec.folder)
+        atomic_write_text(spec.folder / "run.log", f"{spec.label}\nfinished in {wall:.1f} s "
+                          f"wall\n{json.dumps(dataclasses.asdict(summary), indent=2)}\n")
         return {"label": spec.label, "ok": True, "wall_s": wall}
     except Exception:  # a failed run is reported and logged, the others go on
-        shutil.rmtree(scratch, ignore_errors=True)
         return _failed(spec, traceback.format_exc())
 
 
@@ -112,7 +107,8 @@ RUN_ATTEMPTS = 2
 
 def _clear_scratch(spec: RunSpec) -> None:
     """The scratch folders a dead worker left for this run."""
-    for scratch in spec.folder.parent.glob(f".{spec.folder.name}.tmp-*"):
+    for scratch in [*spec.folder.parent.glob(f".{spec.folder.name}.tmp-*"),
+                    *spec.folder.parent.glob(f".{spec.folder.name}.old-*")]:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
@@ -126,7 +122,8 @@ def _failed(spec: RunSpec, why: str) -> dict:
 
 def remove_scratch(out: Path) -> None:
     """Delete scratch folders of runs that never finished (interrupted or killed)."""
-    for scratch in (out / "runs").glob("*/*/.*.tmp-*"):
+    runs = out / "runs"
+    for scratch in [*runs.glob("*/*/.*.tmp-*"), *runs.glob("*/*/.*.old-*")]:
         shutil.rmtree(scratch, ignore_errors=True)
 
 

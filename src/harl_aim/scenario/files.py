@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -68,10 +69,13 @@ def sumo_options(step_length: float, end_time: float, seed: int) -> dict[str, st
 
 
 def write_sumocfg(path: Path, net_file: Path, routes_file: Path, options: dict[str, str]) -> None:
+    """A SUMO configuration whose files are named relative to it (SUMO reads them so), so that
+    the folder still runs after it is moved, as every result folder is from its scratch."""
     root = ET.Element("configuration")
     inputs = ET.SubElement(root, "input")
-    ET.SubElement(inputs, "net-file", value=str(net_file.resolve()))
-    ET.SubElement(inputs, "route-files", value=str(routes_file.resolve()))
+    here = Path(path).resolve().parent
+    ET.SubElement(inputs, "net-file", value=os.path.relpath(net_file.resolve(), here))
+    ET.SubElement(inputs, "route-files", value=os.path.relpath(routes_file.resolve(), here))
     other = ET.SubElement(root, "options")
     for key, value in options.items():
         ET.SubElement(other, key, value=value)
