@@ -277,3 +277,49 @@ def test_policy_carries_its_settings_and_refuses_other_scenarios(tmp_path):
         lines = bad.stderr.strip().splitlines()
         assert len(lines) == 1 and says in lines[0], bad.stderr
         assert not (tmp_path / "bad").exists()
+
+
+def _interrupt_train(out, *args, wait_for):
+    """Start `train --out out ARGS`, press Ctrl-C once `wait_for()` holds; code, stderr."""
+    proc = subprocess.Popen([sys.executable, "-m", "harl_aim.cli", "train", "--out", str(out),
+                             *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        try:
+            if wait_for():
+                break
+        except OSError:  # a file being rewritten
+            pass
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
+@pytest.mark.sumo
+@pytest.mark.slow
+def test_ctrl_c_during_train_is_one_line_130_and_keeps_the_saved_epochs(tmp_path):
+    out = tmp_path / "run"
+    cfg = ["--flow", "900", "--hv-share", "0.5", "--episode-length", "60", "--warmup", "10",
+           "--learning-starts", "5", "--batch-size", "16", "--hidden", "32", "--no-progress"]
+    # a fresh training stopped in its first epoch leaves no folder
+    code, err = _interrupt_train(out, "--epochs", "3", *cfg,
+                                 wait_for=lambda: (out / "scenario").is_dir())
+    assert code == 130 and err.strip().splitlines() == ["harl-aim: interrupted"], err
+    assert not out.exists()
+    # one saved epoch, then a resumed run stopped inside the next: the saved files stay
+    first = subprocess.run([sys.executable, "-m", "harl_aim.cli", "train", "--out", str(out),
+                            "--epochs", "1", *cfg], capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    saved = {name: (out / name).read_bytes()
+             for name in ("best.pt", "policy.pt", "checkpoints/last.pt", "train.csv")}
+    routes = out / "scenario" / "routes.rou.xml"
+    before = routes.stat().st_mtime_ns
+    # Ctrl-C as soon as the next epoch has written its scenario: inside that epoch
+    code, err = _interrupt_train(out, "--epochs", "3", "--resume", *cfg,
+                                 wait_for=lambda: routes.stat().st_mtime_ns != before)
+    assert code == 130 and err.strip().splitlines()[-1] == "harl-aim: interrupted", err
+    assert {name: (out / name).read_bytes() for name in saved} == saved
+    assert not list(out.rglob("*.tmp"))

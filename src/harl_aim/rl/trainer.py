@@ -28,6 +28,7 @@ import hashlib
 import io
 import math
 import os
+import shutil
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -381,10 +382,15 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
                          "or choose another --out")
     if resume and not last.exists():
         raise UsageError(f"--resume: no checkpoint at {last}")
-    trainer = Trainer(cfg, scenario_cfg, sac_cfg, out, workers=workers, address=address,
-                      device=device, net_file=net_file, demand_file=demand_file)
-    if resume:
-        trainer.load_state(checkpoint.load(last, cfg.method), last)
+    fresh = not out.exists() or not any(out.iterdir())
+    try:
+        trainer = Trainer(cfg, scenario_cfg, sac_cfg, out, workers=workers, address=address,
+                          device=device, net_file=net_file, demand_file=demand_file)
+        if resume:
+            trainer.load_state(checkpoint.load(last, cfg.method), last)
+    except BaseException:
+        _forget(out, fresh, last)
+        raise
     steps = round(cfg.episode_length / LOWER_DT)
     writer = SummaryWriter(str(out / "tb"))
     try:
@@ -407,10 +413,21 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
                 print(f"epoch {trainer.epoch}/{cfg.epochs}: C={row['sim/collisions_per_h']:.1f}"
                       f"/h t_cross={row['sim/t_cross_s']:.2f} s "
                       f"({row['wall_s']:.0f} s wall)", flush=True)
-    finally:
+    except BaseException:  # Ctrl-C or a fault: the completed epochs' files stay as written
         writer.close()
         trainer.close()
+        _forget(out, fresh, last)
+        raise
+    writer.close()
+    trainer.close()
     return trainer
+
+
+def _forget(out: Path, fresh: bool, last: Path) -> None:
+    """A training stopped before its first epoch was saved leaves no folder behind (a folder
+    that was there before, or one with a saved epoch, stays)."""
+    if fresh and not last.exists():
+        shutil.rmtree(out, ignore_errors=True)
 
 
 def trained_policy(out: Path) -> Path:
