@@ -56,3 +56,36 @@ def test_defaults_and_agents_that_come_and_go():
         assert set(env.agents) <= set(env.possible_agents)
     finally:
         env.close()
+
+
+def test_global_state_render_and_use_after_close(monkeypatch):
+    from harl_aim.errors import UsageError
+
+    env = parallel_env(**SMALL)
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\) or state\(\)"):
+        env.state()
+    env.reset(seed=3)
+    n_c, points = len(env.process.scenario.net.movements), env.process.scenario.conflicts.count
+    horizon = env.process.config.reservation.horizon
+    assert env.state_space.shape == (n_c * 9 * 6 + points * horizon,)
+    states = [env.state()]
+    for _ in range(10):
+        env.step({a: env.action_space(a).sample() for a in env.agents})
+        states.append(env.state())
+    assert all(env.state_space.contains(s) for s in states)
+    table = np.stack([s[n_c * 54:] for s in states])
+    assert set(np.unique(table)) <= {0.0, 1.0} and table.any()  # M is 0/1 and not empty
+    np.testing.assert_array_equal(states[-1][n_c * 54:].reshape(points, horizon),
+                                  env.process.table.occupied)
+    assert not np.array_equal(states[0], states[-1])
+    assert env.render() is None and env.render_mode is None
+    env.close()
+    for call in (lambda: env.step({}), lambda: env.reset(), env.state):
+        with pytest.raises(RuntimeError, match="this environment is closed"):
+            call()
+    with pytest.raises(UsageError, match="render_mode must be None or 'human'"):
+        parallel_env(**SMALL, render_mode="rgb_array")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(UsageError, match="render_mode='human' needs a display"):
+        parallel_env(**SMALL, render_mode="human")

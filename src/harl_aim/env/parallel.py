@@ -25,6 +25,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from harl_aim.errors import UsageError
 from harl_aim.rl.process import (
     SINGLE,
     DecisionConfig,
@@ -36,18 +37,26 @@ from harl_aim.rl.rollout import Rollout
 from harl_aim.scenario import ScenarioConfig, build_scenario
 from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.scenario.demand import vehicle_id, vehicle_index
+from harl_aim.sim.simulation import check_gui
 
 
 class IntersectionEnv(ParallelEnv):
-    metadata: ClassVar[dict] = {"name": "harl_aim_intersection_v0", "render_modes": []}
+    metadata: ClassVar[dict] = {"name": "harl_aim_intersection_v0", "render_modes": ["human"]}
 
     def __init__(self, flow: float = 900.0, hv_share: float = 0.8, episode_length: float = 300.0,
                  warmup: float = 30.0, control_zone: float = CONTROL_ZONE_M, seed: int = 1,
                  backend: str | None = None, net: str | Path | None = None,
                  demand: str | Path | None = None, rewards: str = "paper",
-                 **scenario_options: float) -> None:
+                 render_mode: str | None = None, **scenario_options: float) -> None:
         """`rewards`: the reward scheme (rl/rewards.py: `paper`, or `safety`, which adds a cost
-        of collisions and of waiting)."""
+        of collisions and of waiting); `render_mode="human"`: every episode runs in sumo-gui
+        (TraCI; a display is needed), which draws it as it goes."""
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise UsageError(f"render_mode must be None or 'human' (got {render_mode!r})")
+        if render_mode == "human":
+            check_gui("render_mode='human'")  # no display, no sumo-gui: one line now, not a hang at reset
+        self.render_mode = render_mode
+        self._closed = False
         self.config = ScenarioConfig(flow=flow, hv_share=hv_share, **scenario_options)
         self.net_file = Path(net) if net is not None else None
         self.demand_file = Path(demand) if demand is not None else None
@@ -74,6 +83,11 @@ class IntersectionEnv(ParallelEnv):
         low, high = self._bounds
         return self._seeded(spaces.Box(low, high, shape=(1,), dtype=np.float32), agent)
 
+    @functools.cached_property
+    def state_space(self) -> spaces.Box:
+        """The space of `state()`: the global state of the junction."""
+        return spaces.Box(-1.0, 1.0, shape=(self.process.state_dim(),), dtype=np.float32)
+
     def _seeded(self, space: spaces.Box, agent: str) -> spaces.Box:
         # agents join mid-episode, after a learner has seeded the spaces of the agents it saw:
         # a space seeded from the env's seed and the vehicle makes their samples reproducible
@@ -93,12 +107,21 @@ class IntersectionEnv(ParallelEnv):
         self.possible_agents = [vehicle_id(int(k)) for k in np.flatnonzero(~scenario.demand.is_hv)]
         self._seed = seed
 
+    def _check_open(self, started: bool = True) -> None:
+        if self._closed:
+            raise RuntimeError("this environment is closed; make a new one with "
+                               "harl_aim.env.parallel_env()")
+        if started and self._rollout is None:
+            raise RuntimeError("call reset() before step() or state()")
+
     def reset(self, seed: int | None = None, options: dict | None = None):
+        self._check_open(started=False)
         self.close_sim()
         seed = self.default_seed if seed is None else seed
         if seed != self._seed:
             self._build(seed)
-        self._rollout = Rollout(self.process, start=self.warmup, backend=self.backend)
+        self._rollout = Rollout(self.process, start=self.warmup, backend=self.backend,
+                                gui=self.render_mode == "human")
         self._rollout.reset()
         self._seen: set[str] = set()
         self.agents = []
@@ -106,6 +129,7 @@ class IntersectionEnv(ParallelEnv):
         return obs, infos
 
     def step(self, actions: dict[str, np.ndarray]):
+        self._check_open()
         batch = self.process.batches()[SINGLE]
         a = np.zeros(len(batch.vehicles))
         for j, k in enumerate(batch.vehicles.tolist()):
@@ -120,8 +144,20 @@ class IntersectionEnv(ParallelEnv):
             self._rollout.close()
             self._rollout = None
 
+    def state(self) -> np.ndarray:
+        """The global state at the current step (`state_space`): per connection the nine
+        vehicles nearest the junction, then the expected reservation table."""
+        self._check_open()
+        return self.process.state()
+
+    def render(self) -> None:
+        """Nothing to do: with `render_mode="human"` sumo-gui draws every step itself; without
+        a render mode there is nothing to draw (PettingZoo's convention)."""
+        self._check_open(started=False)
+
     def close(self) -> None:
         self.close_sim()
+        self._closed = True
         shutil.rmtree(self._folder, ignore_errors=True)
 
     # -- observations and rewards -------------------------------------------------------------

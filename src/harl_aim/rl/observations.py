@@ -124,16 +124,8 @@ class ObservationBuilder:
         x = np.zeros((n_e, n_c, N_FEATURES), dtype=np.float32)
         x[np.arange(n_e), m[egos]] = feats[egos]
 
-        # per connection, the ten vehicles nearest the junction (nine plus the ego's place):
-        # not yet out of the junction, smallest distance to the stop line first
-        on_way = snap.dist_to_stop > -self.path_length[m]
-        rows = np.flatnonzero(on_way)
-        rows = rows[np.lexsort((snap.dist_to_stop[rows], m[rows]))]
-        nearest = np.full((n_c, N_NEAREST + 1), -1, dtype=np.int64)
-        conn = m[rows]
-        place = np.arange(len(rows)) - np.searchsorted(conn, conn, side="left")
-        keep = place <= N_NEAREST
-        nearest[conn[keep], place[keep]] = rows[keep]
+        # per connection, the ten vehicles nearest the junction (nine plus the ego's place)
+        nearest = self._nearest(snap, N_NEAREST + 1)
 
         # one table of the nine for everybody; an ego among the first ten of its own
         # connection sees that connection's list without itself
@@ -157,6 +149,34 @@ class ObservationBuilder:
 
         R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
         return Observations(x, G, R, R_fine)
+
+    def _nearest(self, snap: Snapshot, count: int) -> np.ndarray:
+        """(N_c, count) snapshot rows of the vehicles nearest the junction per connection, -1
+        where there are fewer: not yet out of the junction, smallest distance to the stop line
+        first."""
+        m = snap.movement
+        rows = np.flatnonzero(snap.dist_to_stop > -self.path_length[m])
+        rows = rows[np.lexsort((snap.dist_to_stop[rows], m[rows]))]
+        nearest = np.full((self.n_connections, count), -1, dtype=np.int64)
+        conn = m[rows]
+        place = np.arange(len(rows)) - np.searchsorted(conn, conn, side="left")
+        keep = place < count
+        nearest[conn[keep], place[keep]] = rows[keep]
+        return nearest
+
+    def state_dim(self, n_points: int, horizon: int) -> int:
+        """Length of `state`'s vector for a junction of `n_points` conflict points."""
+        return self.n_connections * N_NEAREST * N_FEATURES + n_points * horizon
+
+    def state(self, snap: Snapshot, table: ReservationTable) -> np.ndarray:
+        """The global state, no ego's view: per connection the nine vehicles nearest the
+        junction (the features of G, in-conflict meaning "in the set Lc"), then the expected
+        reservation table M (conflict point x future slot, 1 where some vehicle expects to
+        be), flattened, float32 in [-1, 1]."""
+        feats = self.features(snap, table.in_conflict)
+        padded = np.vstack([feats, np.zeros((1, N_FEATURES), dtype=np.float32)])
+        vehicles = padded[self._nearest(snap, N_NEAREST)]
+        return np.concatenate([vehicles.ravel(), table.occupied.ravel().astype(np.float32)])
 
     def _grids(self, snap: Snapshot, feats: np.ndarray, egos: np.ndarray, lc: np.ndarray,
                cells: tuple[float, ...]) -> list[np.ndarray]:

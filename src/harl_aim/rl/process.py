@@ -211,6 +211,15 @@ class DecisionProcess(ABC):
         """Take the current level's actions (one per vehicle of each batch, in its order);
         after the last level, the acting CAVs' indices and target speeds [m/s]."""
 
+    def state(self) -> np.ndarray:
+        """The global state at the current decision (`ObservationBuilder.state`)."""
+        return self._observer.state(self.snap, self.table)
+
+    def state_dim(self) -> int:
+        """Length of `state`'s vector on this scenario's junction."""
+        return self._observer.state_dim(self.scenario.conflicts.count,
+                                        self.config.reservation.horizon)
+
     def obs_dims(self) -> dict[int, int]:
         """Length of each agent's state vector on this scenario's junction."""
         empty = Observations.empty(len(self.scenario.net.movements),

@@ -52,8 +52,11 @@ class Rollout:
     measured while training)."""
 
     def __init__(self, process: DecisionProcess, *, start: float = 0.0,
-                 recorder: Recorder | None = None, backend: str | None = None) -> None:
+                 recorder: Recorder | None = None, backend: str | None = None,
+                 gui: bool = False) -> None:
+        """`gui`: run in sumo-gui through TraCI (a display is needed)."""
         self.process, self.start, self.recorder, self.backend = process, start, recorder, backend
+        self.gui = gui
         self.sim: Simulation | None = None
         self.seconds = {"sumo": 0.0, "observe": 0.0}
         """Wall time in SUMO steps (with the recorder) and in the decision process (reservation
@@ -63,7 +66,7 @@ class Rollout:
         """Start SUMO and run it without control up to the first decision."""
         self.close()
         backend = self.backend or ("libsumo" if libsumo_available() else "traci")
-        self.sim = Simulation(self.process.scenario, backend=backend)
+        self.sim = Simulation(self.process.scenario, backend=backend, gui=self.gui)
         self.sim.start()
         self.clock = DecisionClock(self.process, self.start)
         while self._sim_step() is None:

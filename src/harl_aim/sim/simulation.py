@@ -50,12 +50,13 @@ TRACI_TRIES = 10
 """Connection attempts of TraCI to a SUMO it started (one per second; TraCI's default is 60)."""
 
 
-def check_gui() -> None:
-    """Fail in one line, before anything starts, where sumo-gui cannot open a window."""
+def check_gui(what: str = "--gui") -> None:
+    """Fail in one line, before anything starts, where sumo-gui cannot open a window; `what`
+    names what asked for it."""
     binary("sumo-gui")
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                  or os.environ.get("WAYLAND_DISPLAY")):
-        raise UsageError("--gui needs a display, and DISPLAY is not set: run without --gui, "
+        raise UsageError(f"{what} needs a display, and DISPLAY is not set: run without it, "
                          "on a desktop, or under xvfb-run")
 
 
