@@ -182,3 +182,35 @@ def test_deadlocked_runs_are_listed_with_their_start(tmp_path, monkeypatch):
                                     folder))
     monkeypatch.setattr(runner, "is_complete", lambda spec: True)
     assert grid.deadlocks(specs) == [("reservation flow=900 seed=2", 1234.5)]
+
+
+BROKEN = '''
+from harl_aim.control import Command, Controller
+
+
+class WrongSignal(Controller):
+    """Asks SUMO for a signal state of the wrong length: SUMO refuses it inside the run."""
+
+    signalized = True
+
+    def act(self, snap):
+        return Command(signal="G") if snap.time > 5 else Command()
+'''
+
+
+@pytest.mark.sumo
+def test_a_run_whose_sumo_fails_is_one_line_and_the_others_go_on(tmp_path):
+    (tmp_path / "broken_ctl.py").write_text(BROKEN)
+    proc = subprocess.run(
+        [sys.executable, "-m", "harl_aim.cli", "compare", "--no-progress", "--methods",
+         "broken_ctl:WrongSignal,fixed-time", "--flows", "450", "--seeds", "1", "--duration",
+         "30", "--warmup", "10", "--workers", "1", "--out", "out"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 1
+    failed = [line for line in proc.stderr.splitlines() if line.startswith("failed:")]
+    assert len(failed) == 1 and "broken_ctl:WrongSignal flow=450 seed=1" in failed[0]
+    log = tmp_path / "out/runs/broken_ctl.WrongSignal/flow450/seed1.failed.log"
+    assert log.is_file() and "Traceback" in log.read_text()
+    assert not (tmp_path / "out/runs/broken_ctl.WrongSignal/flow450/seed1").exists()
+    assert "| fixed-time |" in proc.stdout  # the other run went on, and its table is there
+    assert not list((tmp_path / "out").rglob(".*.tmp-*"))
