@@ -274,3 +274,23 @@ def test_evaluate_keeps_the_same_results_refuses_others_and_force_replaces(tmp_p
     # the moved folder still runs in SUMO: its configuration names its files relative to it
     sumocfg = (out / "scenario" / "scenario.sumocfg").read_text()
     assert str(tmp_path) not in sumocfg and "intersection.net.xml" in sumocfg
+
+
+@pytest.mark.sumo
+def test_scenario_build_writes_whole_and_refuses_a_folder_with_files(tmp_path):
+    out = tmp_path / "sc"
+    assert harl_aim("scenario", "build", "--out", str(out), "--duration", "30").returncode == 0
+    routes = (out / "routes.rou.xml").read_bytes()
+    again = harl_aim("scenario", "build", "--out", str(out), "--duration", "30", "--seed", "2")
+    assert again.returncode == 2 and "is not empty" in again.stderr and "--force" in again.stderr
+    assert (out / "routes.rou.xml").read_bytes() == routes
+    (tmp_path / "bad.csv").write_text("from,to,flow\nW2C,C2W,100\n")  # not a turn of the net
+    bad = harl_aim("scenario", "build", "--out", str(out), "--duration", "30", "--force",
+                   "--demand", str(tmp_path / "bad.csv"))
+    assert bad.returncode == 2 and "is not a turn of this net" in bad.stderr
+    assert (out / "routes.rou.xml").read_bytes() == routes  # a failed build changes nothing
+    forced = harl_aim("scenario", "build", "--out", str(out), "--duration", "30", "--seed", "2",
+                      "--force")
+    assert forced.returncode == 0, forced.stderr
+    assert (out / "routes.rou.xml").read_bytes() != routes
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv", "sc"]

@@ -9,6 +9,7 @@ import argparse
 import dataclasses
 import json
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -147,7 +148,10 @@ def _parser() -> argparse.ArgumentParser:
     sc_sub = sc.add_subparsers(dest="action", required=True, parser_class=_Parser)
     build = sc_sub.add_parser("build", help="write net, routes and a sumocfg sumo-gui can open")
     build.add_argument("--out", type=Path, required=True,
-                       help="folder to write into " + flag_spec("", OUT_RANGE, None))
+                       help="folder to write into " + flag_spec("", "a new or empty folder",
+                                                                None))
+    build.add_argument("--force", action="store_true", help="replace what --out holds "
+                       + flag_spec("", "on/off", "off"))
     build.add_argument("--net", type=Path, help="your own single-intersection SUMO net "
                        + flag_spec("", NET_RANGE, "the generated junction"))
     _add_demand(build)
@@ -289,14 +293,30 @@ def _interrupted(exc: Exception) -> None:
 
 
 def _cmd_scenario_build(ns: argparse.Namespace) -> None:
+    from harl_aim.io import move_into_place, scratch_folder
+
     run = from_args(RunConfig, ns)
     cfg = from_args(ScenarioConfig, ns)
-    sc = build_scenario(cfg, ns.out, end_time=run.end_time, seed=run.seed,
-                        step_length=run.step_length, net_file=ns.net, demand_file=ns.demand)
-    print(f"net:       {sc.net.path}\nroutes:    {sc.folder / 'routes.rou.xml'} "
-          f"({len(sc.demand)} vehicles)\nsumocfg:   {sc.sumocfg}  (sumo-gui -c {sc.sumocfg})\n"
-          f"signalized: {sc.sumocfg_signalized}\nmovements: {len(sc.net.movements)}, "
-          f"conflict points: {sc.conflicts.count}")
+    out = Path(ns.out)
+    if out.exists() and any(out.iterdir()) and not ns.force:
+        raise UsageError(f"--out {out} is not empty; choose another folder, or add --force to "
+                         "replace what it holds")
+    scratch = scratch_folder(out)  # written whole, then renamed: never half a scenario
+    try:
+        sc = build_scenario(cfg, scratch, end_time=run.end_time, seed=run.seed,
+                            step_length=run.step_length, net_file=ns.net, demand_file=ns.demand)
+        move_into_place(scratch, out)
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
+
+    def there(path: Path) -> Path:
+        return out / Path(path).relative_to(scratch)
+
+    print(f"net:       {there(sc.net.path)}\nroutes:    {out / 'routes.rou.xml'} "
+          f"({len(sc.demand)} vehicles)\nsumocfg:   {there(sc.sumocfg)}  (sumo-gui -c "
+          f"{there(sc.sumocfg)})\nsignalized: {there(sc.sumocfg_signalized)}\n"
+          f"movements: {len(sc.net.movements)}, conflict points: {sc.conflicts.count}")
     for m in sc.net.movements:  # the indices vehicles.csv and the tables use
         print(f"  movement {m.index:2d}: {m.name}")
     turns = dict.fromkeys(f"{m.from_edge},{m.to_edge}" for m in sc.net.movements)
@@ -473,6 +493,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # what was complete is kept (atomic writes), nothing half-written
         print("harl-aim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `harl-aim ... | head`: the reader left; no traceback for that
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     return 0
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,7 +14,7 @@ from harl_aim.config import check_fields, param
 from harl_aim.control import Controller, make_controller
 from harl_aim.control.learned import policy_identity
 from harl_aim.errors import UsageError
-from harl_aim.io import atomic_write_json, atomic_write_text
+from harl_aim.io import atomic_write_json, atomic_write_text, move_into_place, scratch_folder
 from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
 from harl_aim.metrics.collisions import collision_rows, collisions_csv
@@ -140,8 +139,7 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
         if not force:
             raise UsageError(f"--out {out} holds other results (not a complete run with these "
                              "settings); choose another folder, or add --force to replace them")
-    scratch = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-    shutil.rmtree(scratch, ignore_errors=True)
+    scratch = scratch_folder(out)
     try:
         scenario = build_scenario(scenario_cfg, scratch / "scenario", end_time=run.end_time,
                                   seed=run.seed, step_length=run.step_length, net_file=net_file,
@@ -160,7 +158,7 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
         atomic_write_json(scratch / "metrics.json", {"method": run.method,
                                                      **summary_dict(summary),
                                                      **controller.report()})
-        _move_into_place(scratch, out)
+        move_into_place(scratch, out)
     except BaseException:  # refused, failed or stopped: nothing of this run is left
         shutil.rmtree(scratch, ignore_errors=True)
         raise
@@ -180,15 +178,3 @@ def reusable(out: Path, config: dict, traced: bool = False) -> Summary | None:
         return Summary(**{f.name: metrics[f.name] for f in dataclasses.fields(Summary)})
     except (OSError, ValueError, KeyError, TypeError):
         return None
-
-
-def _move_into_place(scratch: Path, out: Path) -> None:
-    """Rename the finished `scratch` to `out`; what `out` held before goes only then."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-        os.replace(scratch, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(scratch, out)

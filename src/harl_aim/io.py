@@ -1,10 +1,12 @@
-"""Atomic file writes: a result file is either complete or absent, never half-written, and
-readable as any file the user creates (mode 0666 less the umask, not mkstemp's 0600)."""
+"""Atomic writes: a result file is either complete or absent, never half-written, and
+readable as any file the user creates (mode 0666 less the umask, not mkstemp's 0600); a result
+folder is written whole in a scratch folder beside it, then renamed into place."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -56,3 +58,24 @@ def atomic_write_with(path: Path, write: Callable[[Path], None]) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def scratch_folder(out: Path) -> Path:
+    """A fresh scratch folder beside `out` for a result written whole, then renamed into place
+    by `move_into_place` (`.NAME.tmp-PID`: the runner's cleanup knows the pattern)."""
+    out = Path(out)
+    scratch = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    shutil.rmtree(scratch, ignore_errors=True)
+    return scratch
+
+
+def move_into_place(scratch: Path, out: Path) -> None:
+    """Rename the finished `scratch` to `out`; what `out` held before goes only then."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        os.replace(out, old)
+        os.replace(scratch, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(scratch, out)

@@ -54,7 +54,8 @@ class IntersectionEnv(ParallelEnv):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise UsageError(f"render_mode must be None or 'human' (got {render_mode!r})")
         if render_mode == "human":
-            check_gui("render_mode='human'")  # no display, no sumo-gui: one line now, not a hang at reset
+            # no display or no sumo-gui: one line now, not a hang at reset
+            check_gui("render_mode='human'")
         self.render_mode = render_mode
         self._closed = False
         self.config = ScenarioConfig(flow=flow, hv_share=hv_share, **scenario_options)
