@@ -169,9 +169,12 @@ def _parser() -> argparse.ArgumentParser:
     _add_demand(ev)
     ev.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (TraCI) "
                     + flag_spec("", "on/off (needs a display)", "off"))
-    ev.add_argument("--checkpoint", help="policy of a learned method (harl, sac, harl-shield) "
+    ev.add_argument("--checkpoint", "--policy", dest="checkpoint",
+                    help="policy of a learned method (harl, sac, harl-shield), or for rllib the "
+                    "folder RLlib's algo.save() wrote "
                     + flag_spec("", "a best.pt, policy.pt or checkpoints/last.pt of "
-                                "`harl-aim train`", "the shipped policy"))
+                                "`harl-aim train`; an RLlib checkpoint folder",
+                                "the shipped policy"))
     add_arguments(ev, RunConfig, ["method", "duration", "warmup", "step_length", "seed",
                                   "window_start", "deadlock_after"])
     add_arguments(ev, ScenarioConfig, SCENARIO_FLAGS)

@@ -8,6 +8,7 @@ from harl_aim.control import (  # noqa: F401  (each module registers its control
     lqf,
     no_control,
     reservation,
+    rllib_policy,
     shield,
     sumo_priority,
 )
@@ -22,9 +23,10 @@ from harl_aim.control.base import (
     learned_methods,
     make_controller,
     policy_method,
+    policy_methods,
     register_controller,
 )
 
 __all__ = ["CONTROLLERS", "NO_COMMAND", "Command", "Controller", "check_method", "check_settings",
            "known_methods", "learned_methods", "make_controller", "policy_method",
-           "register_controller"]
+           "policy_methods", "register_controller"]

@@ -153,8 +153,15 @@ def check_method(name: str) -> None:
 
 
 def learned_methods() -> list[str]:
-    """The methods driven by a trained policy (they take a checkpoint)."""
+    """The methods driven by a policy this project trains (`harl-aim train`)."""
     return sorted(n for n, cls in CONTROLLERS.items() if getattr(cls, "learned", False))
+
+
+def policy_methods() -> list[str]:
+    """The methods that take a policy (`--checkpoint`, `--policy`): the learned ones, and those
+    driven by a policy trained elsewhere (`rllib`)."""
+    return sorted(n for n, cls in CONTROLLERS.items()
+                  if getattr(cls, "learned", False) or getattr(cls, "takes_policy", False))
 
 
 def policy_method(name: str) -> str:
@@ -187,11 +194,11 @@ def make_controller(name: str, checkpoint: str | None = None,
     the `--set` values ({prefix: {key: text}}; prefixes of other controllers are ignored)."""
     check_method(name)
     cls = CONTROLLERS[name]
-    if checkpoint and name not in learned_methods():
-        raise UsageError(f"a checkpoint applies to the learned methods only "
-                         f"({', '.join(learned_methods())}), not to {name!r}")
+    if checkpoint and name not in policy_methods():
+        raise UsageError(f"a checkpoint applies to the methods driven by a policy only "
+                         f"({', '.join(policy_methods())}), not to {name!r}")
     given = (settings or {}).get(cls.settings_key) if cls.settings_key else None
-    kwargs: dict[str, Any] = {"checkpoint": checkpoint} if name in learned_methods() else {}
+    kwargs: dict[str, Any] = {"checkpoint": checkpoint} if name in policy_methods() else {}
     if given:
         kwargs["config"] = typed_settings(cls.settings_class, cls.settings_key, given)
     return cls(**kwargs)

@@ -23,8 +23,8 @@ from harl_aim.control.base import (
     NO_COMMAND,
     Command,
     Controller,
-    learned_methods,
     policy_method,
+    policy_methods,
     register_controller,
 )
 from harl_aim.errors import UsageError
@@ -47,11 +47,24 @@ def policy_identity(method: str, checkpoint: str | None) -> dict[str, str] | Non
     """Which policy file a run of `method` uses, with its SHA-256 (None for the methods that
     need none): saved beside a run's results, so a retrained policy is never mistaken for the
     one a complete run measured."""
-    if method not in learned_methods():
+    if method not in policy_methods():
         return None
     path = Path(checkpoint) if checkpoint else shipped_policy(policy_method(method))
-    digest = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else "missing"
-    return {"path": str(path), "sha256": digest}
+    return {"path": str(path), "sha256": content_digest(path)}
+
+
+def content_digest(path: Path) -> str:
+    """SHA-256 of a policy file, or of a checkpoint folder's files (their relative names and
+    bytes, in name order); "missing" when there is none."""
+    digest = hashlib.sha256()
+    if path.is_file():
+        digest.update(path.read_bytes())
+    elif path.is_dir():
+        for f in sorted(p for p in path.rglob("*") if p.is_file()):
+            digest.update(str(f.relative_to(path)).encode() + b"\0" + f.read_bytes())
+    else:
+        return "missing"
+    return digest.hexdigest()
 
 
 class LearnedController(Controller):
