@@ -91,13 +91,16 @@ def test_a_demand_file_gives_each_turn_its_own_flow(default_scenario, tmp_path):
     ("from,to,flow\nW2C,C2E,0\n", "asks for no vehicles"),
 ])
 def test_bad_demand_files_are_one_line(default_scenario, tmp_path, text, says):
+    _refused_in_one_line(default_scenario, tmp_path / "demand.csv", text, says)
+
+
+def _refused_in_one_line(scenario, path, text, says):
     from harl_aim.errors import UsageError
     from harl_aim.scenario.demand import file_demand, read_demand_file
 
-    path = tmp_path / "demand.csv"
     path.write_text(text)
     with pytest.raises(UsageError) as err:
-        file_demand(default_scenario.net, read_demand_file(path), 0.5, 600.0, 1)
+        file_demand(scenario.net, read_demand_file(path), 0.5, 600.0, 1)
     assert says in str(err.value) and "\n" not in str(err.value)
 
 
@@ -216,11 +219,4 @@ def test_a_route_file_runs_as_is(tmp_path):
      "turn W2C -> C2W is not a turn of this net"),
 ])
 def test_bad_route_files_are_one_line(default_scenario, tmp_path, text, says):
-    from harl_aim.errors import UsageError
-    from harl_aim.scenario.demand import file_demand, read_demand_file
-
-    path = tmp_path / "bad.rou.xml"
-    path.write_text(text)
-    with pytest.raises(UsageError) as err:
-        file_demand(default_scenario.net, read_demand_file(path), 0.5, 600.0, 1)
-    assert says in str(err.value) and "\n" not in str(err.value)
+    _refused_in_one_line(default_scenario, tmp_path / "bad.rou.xml", text, says)
