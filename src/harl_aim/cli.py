@@ -173,7 +173,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="policy of a learned method (harl, sac, harl-shield), or for rllib the "
                     "folder RLlib's algo.save() wrote "
                     + flag_spec("", "a best.pt, policy.pt or checkpoints/last.pt of "
-                                "`harl-aim train`; an RLlib checkpoint folder",
+                                "`harl-aim train`, or an RLlib checkpoint folder",
                                 "the shipped policy"))
     add_arguments(ev, RunConfig, ["method", "duration", "warmup", "step_length", "seed",
                                   "window_start", "deadlock_after"])
