@@ -121,7 +121,7 @@ def test_compare_and_sweep_take_a_demand_file(tmp_path):
     first = _cli(tmp_path, "compare", "--methods", "reservation", "--demand", "d.csv",
                  "--out", "cmp", *short)
     assert first.returncode == 0, first.stderr
-    assert "Demand d.csv, mean ± 95 % CI over 1 seeds" in first.stdout
+    assert "Demand d.csv, one seed (no interval)" in first.stdout
     run = tmp_path / "cmp/runs/reservation/demand/seed1"
     config = json.loads((run / "config.json").read_text())
     assert config["demand"].startswith("d.csv (sha256 ")

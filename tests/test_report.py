@@ -25,10 +25,12 @@ def test_paper_tables_put_the_papers_figures_beside_ours(tmp_path):
     text = md.read_text()
     assert "the paper's Table 6" in text and "HV share 0.8" in text
     harl = next(line for line in text.splitlines() if line.startswith("| harl |"))
-    # paper C 11 beside ours 3.0 ± CI, paper t_cross 8.69 beside ours 10.00 ± CI
+    # paper C 11 beside ours 3.0, whose t interval (3.0 ± 38.1) is cut at 0 since C >= 0;
+    # paper t_cross 8.69 beside ours 10.00 (9 and 11 s: ± 12.71, cut at 0 too)
     cells = [c.strip() for c in harl.strip("|").split("|")]
-    assert cells[1] == "11.0" and cells[2].startswith("3.0 ± ")
-    assert cells[3] == "8.69" and cells[4].startswith("10.00 ± ")
+    assert cells[1] == "11.0" and cells[2] == "3.0 (0 to 41.1)"
+    assert cells[3] == "8.69" and cells[4] == "10.00 (0 to 22.71)"
+    assert "70.00 ± 0.00" in text  # an interval above 0 keeps its ± form
     reservation = next(line for line in text.splitlines() if line.startswith("| reservation"))
     assert reservation.split("|")[2].strip() == "-"  # not in the paper
     assert cells[-1] == "1" and reservation.strip("|").split("|")[-1].strip() == "0"  # runs
@@ -81,3 +83,32 @@ def test_figures_are_written_as_png(tmp_path, draw):
                    out)
     assert out.read_bytes()[:8] == PNG
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_bars_say_what_they_show(monkeypatch, tmp_path):
+    """Every panel titled and labelled, 0 at the bottom of each axis (also when every C is 0),
+    error bars only with two seeds or more and never below 0, the paper's marks, a legend."""
+    from harl_aim.report import plots
+
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, out: figures.append(fig) or out)
+    results = {450.0: {"a": [_metrics(0, 5), _metrics(0, 6), _metrics(0, 30)],
+                       "b": [_metrics(0, 9)]}}
+    plot_bars(results, tmp_path / "b.png", "what, where, which runs",
+              paper={450.0: {"a": {"t_cross_mean": 7.0}}})
+    (fig,) = figures
+    assert fig._suptitle.get_text() == "what, where, which runs"
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["a", "b", "paper"]
+    c, t_cross, fuel = fig.axes
+    for ax in (c, t_cross, fuel):
+        assert ax.get_title() and ax.get_xlabel() == "flow [veh/lane/h]" and ax.get_ylabel()
+        assert ax.get_ylim()[0] == 0
+    assert c.get_ylim() == (0, 1.0)  # all C are 0: an axis from 0 to 1, not around 0
+    # one errorbar (method a: 3 seeds), none for b (1 seed); its lower end is cut at 0
+    from matplotlib.collections import LineCollection, PathCollection
+
+    (errors,) = [coll for coll in t_cross.collections if isinstance(coll, LineCollection)]
+    ((_, low), (_, high)), = errors.get_segments()
+    assert low == 0.0 and high > 13.67  # mean 13.67 s, the t interval reaches below 0
+    (marks,) = [coll for coll in t_cross.collections if isinstance(coll, PathCollection)]
+    np.testing.assert_allclose(marks.get_offsets(), [[-0.2, 7.0]])  # the paper's 7.0 s

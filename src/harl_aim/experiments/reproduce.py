@@ -19,8 +19,8 @@ from harl_aim.experiments import runner
 from harl_aim.experiments.grid import GridConfig, Log, complete_runs, run_grid
 from harl_aim.io import atomic_write_text
 from harl_aim.metrics.trace import Trace, read_trace
-from harl_aim.report.compare_tables import collect, write_tables
-from harl_aim.report.paper import write_paper_tables
+from harl_aim.report.compare_tables import collect, over_seeds, write_tables
+from harl_aim.report.paper import paper_metrics, write_paper_tables
 from harl_aim.report.plots import (
     plot_bars,
     plot_conflict_occupancy,
@@ -105,7 +105,8 @@ def reproduce(grid: GridConfig, out: Path, log: Log,
             tables.append(path)
             page.append(path.read_text())
         bars = plot_bars(results, out / "plots" / f"bars-hv{h:g}.png",
-                         f"HV share {h:g}: mean and 95 % CI over {grid.seeds} seeds")
+                         f"HV share {h:g}, {over_seeds(grid.seeds)}; black marks: the "
+                         "paper's Tables 4-6", paper=paper_metrics())
         plots.append(bars)
         page.append(f"![C, t_cross and F per method and flow](plots/{bars.name})\n")
         for path in trace_plots(grids[h], out, share_out):

@@ -31,9 +31,22 @@ def cells(rows: list[dict]) -> list[tuple[float, float]]:
 
 
 def fmt_cell(mean: float, half: float, fmt: str, pm: str) -> str:
+    """A mean and its 95 % interval. Every quantity of the tables is at least 0, so an interval
+    that would reach below 0 is cut there (the cut interval covers the true mean as often as
+    the whole one) and written as its ends, `m (0 to hi)`, instead of `m ± h`."""
     f = fmt.replace(":d", ":.0f")
     text = f.format(mean) if mean == mean else "n/a"
-    return text if half != half else f"{text}{pm}{f.format(half)}"
+    if half != half:
+        return text
+    if mean - half < 0:
+        return f"{text} (0 to {f.format(mean + half)})"
+    return f"{text}{pm}{f.format(half)}"
+
+
+def over_seeds(n_seeds: int) -> str:
+    """What a table's figures are, for its title."""
+    return (f"mean ± 95 % CI over {n_seeds} seeds" if n_seeds > 1
+            else "one seed (no interval)")
 
 
 def arrivals(flow: float, demand: Path | None) -> str:
@@ -44,7 +57,7 @@ def arrivals(flow: float, demand: Path | None) -> str:
 def markdown(flow: float, by_method: dict[str, list[dict]], n_seeds: int,
              demand: Path | None = None) -> str:
     header = ["method", *(name for name, _, _ in COLUMNS)]
-    lines = [f"{arrivals(flow, demand)}, mean ± 95 % CI over {n_seeds} seeds", "",
+    lines = [f"{arrivals(flow, demand)}, {over_seeds(n_seeds)}", "",
              "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for method, rows in by_method.items():
         row = [fmt_cell(m, h, fmt, " ± ") for (m, h), (_, _, fmt) in zip(cells(rows), COLUMNS)]
@@ -74,9 +87,10 @@ def latex(flow: float, by_method: dict[str, list[dict]], n_seeds: int,
                for (m, h), (_, _, fmt) in zip(cells(rows), COLUMNS)]
         body.append(" & ".join([method.replace("_", r"\_"), *row]) + r" \\")
     title = arrivals(flow, demand).replace("_", r"\_")
+    what = over_seeds(n_seeds).replace("±", r"$\pm$").replace(" %", r"\,\%")
     return "\n".join([
         r"\begin{table}[h]", r"\centering",
-        rf"\caption{{{title}, mean $\pm$ 95\,\% CI over {n_seeds} seeds}}",
+        rf"\caption{{{title}, {what}}}",
         r"\begin{tabular}{l" + "c" * len(COLUMNS) + "}", r"\toprule", head + r" \\",
         r"\midrule", *body, r"\bottomrule", r"\end{tabular}", r"\end{table}", ""])
 

@@ -28,6 +28,13 @@ PAPER: dict[float, dict[str, tuple[float, float, float, float]]] = {
              "sac": (996, 8.01, 0.93, 8.37), "harl": (11, 8.69, 7.28, 16.23)},
 }
 TABLE_OF_FLOW = {450.0: 4, 900.0: 5, 1200.0: 6}
+
+
+def paper_metrics() -> dict[float, dict[str, dict[str, float]]]:
+    """The paper's figures by flow, method and our metric names (for the bars' marks)."""
+    names = ("collisions_per_hour", "t_cross_mean", "t_cross_std", "fuel_ml_per_vehicle")
+    return {flow: {m: dict(zip(names, row)) for m, row in by.items()}
+            for flow, by in PAPER.items()}
 PAPER_COLUMNS = 4
 """The paper reports the first four of our COLUMNS: C, t_cross, std_t, F."""
 

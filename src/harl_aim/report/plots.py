@@ -69,9 +69,12 @@ BAR_METRICS = (("collisions_per_hour", "C [1/h]"), ("t_cross_mean", "t_cross [s]
                ("fuel_ml_per_vehicle", "F [ml/veh]"))
 
 
-def plot_bars(results: dict[float, dict[str, list[dict]]], out: Path, title: str = "") -> Path:
-    """Bars of C, t_cross and F per method (colour) and flow (group), mean over seeds with the
-    95 % CI as error bars; `results` as `compare_tables.collect` returns it."""
+def plot_bars(results: dict[float, dict[str, list[dict]]], out: Path, title: str = "",
+              paper: dict[float, dict[str, dict[str, float]]] | None = None) -> Path:
+    """Bars of C, t_cross and F per method (colour) and flow (group), the mean over seeds;
+    `results` as `compare_tables.collect` returns it. Error bars show the 95 % interval where
+    there are two seeds or more, cut at 0 (none of these can be negative); `paper` (flow ->
+    method -> metric -> value) draws the paper's figure as a black mark on the bar."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -84,20 +87,46 @@ def plot_bars(results: dict[float, dict[str, list[dict]]], out: Path, title: str
     fig, axes = plt.subplots(1, len(BAR_METRICS), figsize=(15, 4.2))
     width = 0.8 / max(len(methods), 1)
     for ax, (attr, label) in zip(axes, BAR_METRICS):
+        top = 0.0
         for i, method in enumerate(methods):
+            x = np.arange(len(flows)) + (i - (len(methods) - 1) / 2) * width
             stats = [mean_ci([r[attr] for r in results[f].get(method, [])]) for f in flows]
-            means = [m for m, _ in stats]
-            errors = [0.0 if h != h else h for _, h in stats]
-            ax.bar(np.arange(len(flows)) + (i - (len(methods) - 1) / 2) * width, means, width,
-                   yerr=errors, capsize=2, label=method)
+            means = np.array([m for m, _ in stats])
+            half = np.array([h for _, h in stats])
+            shown = np.nan_to_num(means)
+            low = np.where(np.isnan(half), 0.0, np.minimum(np.nan_to_num(half), shown))
+            high = np.nan_to_num(half)
+            ax.bar(x, shown, width, label=method)
+            for xi, m in zip(x, means):  # a bar of height 0 is there: say so
+                if m == 0:
+                    ax.annotate("0", (xi, 0), ha="center", va="bottom", fontsize=7,
+                                xytext=(0, 2), textcoords="offset points")
+            if np.isfinite(half).any():
+                ax.errorbar(x, shown, yerr=[low, high], fmt="none", ecolor="black", capsize=2,
+                            elinewidth=0.8)
+            top = max(top, float(np.max(shown + high)))
+            marks = [(paper or {}).get(f, {}).get(method, {}).get(attr) for f in flows]
+            if any(v is not None for v in marks):
+                xs = [xi for xi, v in zip(x, marks) if v is not None]
+                vs = [v for v in marks if v is not None]
+                ax.scatter(xs, vs, marker="_", s=max(200.0, 900 * width), color="black",
+                           linewidths=2, zorder=3, label="paper")
+                top = max(top, max(vs))
+        ax.set_ylim(0, top * 1.08 if top > 0 else 1.0)  # 0 at the bottom, even when all are 0
         ax.set_xticks(np.arange(len(flows)), [f"{f:g}" for f in flows])
         ax.set_xlabel("flow [veh/lane/h]")
+        ax.set_ylabel(label)
         ax.set_title(label)
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(fontsize=7)
+    legend: dict[str, object] = {}  # every panel's entries, once each
+    for ax in axes:
+        for handle, name in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(name, handle)
+    fig.legend(list(legend.values()), list(legend), loc="lower center",
+               ncol=min(len(legend), 8), fontsize=8, frameon=False)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.08, 1, 1))  # room for the legend below the panels
     return _save(fig, out)
 
 
