@@ -112,3 +112,28 @@ def test_bars_say_what_they_show(monkeypatch, tmp_path):
     assert low == 0.0 and high > 13.67  # mean 13.67 s, the t interval reaches below 0
     (marks,) = [coll for coll in t_cross.collections if isinstance(coll, PathCollection)]
     np.testing.assert_allclose(marks.get_offsets(), [[-0.2, 7.0]])  # the paper's 7.0 s
+
+
+@pytest.mark.sumo
+def test_time_space_and_occupancy_figures_name_their_lanes_and_points(monkeypatch, tmp_path):
+    from harl_aim.report import plots
+
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, out: figures.append(fig) or out)
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
+    first = sc.net.movements[0]
+    lanes = sorted({m.from_lane for m in sc.net.movements if m.from_edge == first.from_edge})
+    trace = np.array([[t, 1, first.index, 20.0 - 5 * t, 5.0, 0] for t in range(5)], float)
+    plots.plot_time_space(trace, sc.net, tmp_path / "ts.png", "a run")
+    plots.plot_conflict_occupancy(trace, sc.conflicts, 5.0, tmp_path / "co.png", "a run",
+                                  net=sc.net)
+    time_space, occupancy = figures
+    assert time_space._suptitle.get_text() == "a run"
+    titles = [ax.get_title() for ax in time_space.axes]
+    assert len(titles) == len(lanes) == 2  # one panel per lane of the approach, named
+    assert all(f"lane {lane} (" in t for lane, t in zip(lanes, titles))
+    where, when = occupancy.axes
+    assert "conflict points" in where.get_title() and where.get_xlabel() == "x [m]"
+    numbers = {t.get_text() for t in where.texts}
+    assert numbers == {str(i) for i in range(sc.conflicts.count)}  # every point labelled
+    assert "a run" in when.get_title() and "number on the map" in when.get_ylabel()

@@ -149,5 +149,6 @@ def trace_plots(grid: GridConfig, out: Path, share_out: Path) -> list[Path]:
                                        f"time-space diagram, one approach: {label}"))
         figures.append(plot_conflict_occupancy(
             trace, compute_conflict_points(net), vehicle_length,
-            out / "plots" / f"conflicts-{stem}.png", f"conflict-point occupancy: {label}"))
+            out / "plots" / f"conflicts-{stem}.png", f"conflict-point occupancy: {label}",
+            net=net))
     return figures

@@ -14,6 +14,7 @@ from harl_aim.errors import UsageError
 from harl_aim.io import atomic_write_with
 from harl_aim.rl.process import LEARNED_METHODS
 from harl_aim.scenario.conflicts import ConflictPoints
+from harl_aim.scenario.netfile import TURNS as TURN_NAMES
 from harl_aim.scenario.netfile import NetFile
 
 
@@ -174,31 +175,37 @@ def _save(fig, out: Path) -> Path:
 
 def plot_time_space(trace: np.ndarray, net: NetFile, out: Path, title: str = "") -> Path:
     """Distance to the stop line against time of every vehicle that enters the junction from
-    the first approach (CAVs in colour, HVs grey); below 0 the vehicle is in the junction.
-    `trace` is `metrics.trace.read_trace`'s array."""
+    the first approach, one panel per incoming lane (so that no two lanes' trajectories cross),
+    CAVs in colour, HVs grey; below 0 the vehicle is in the junction. `trace` is
+    `metrics.trace.read_trace`'s array."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     approach = net.movements[0].from_edge
-    mine = [m.index for m in net.movements if m.from_edge == approach]
-    rows = trace[np.isin(trace[:, 2], mine)]
-    fig, ax = plt.subplots(figsize=(10, 5))
-    for k in np.unique(rows[:, 1]):
-        r = rows[rows[:, 1] == k]
-        hv = bool(r[0, 5])
-        ax.plot(r[:, 0], r[:, 3], lw=0.8, color="0.6" if hv else "tab:blue",
-                alpha=0.8 if hv else 1.0)
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.plot([], [], color="tab:blue", label="CAV")
-    ax.plot([], [], color="0.6", label="HV")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("distance to the stop line [m]")
-    ax.set_ylim(-30, 160)
-    ax.set_title(title or f"time-space diagram of approach {approach}")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+    lanes = sorted({m.from_lane for m in net.movements if m.from_edge == approach})
+    fig, axes = plt.subplots(len(lanes), 1, figsize=(10, 2.6 * len(lanes) + 0.8), sharex=True,
+                             squeeze=False)
+    for ax, lane in zip(axes[:, 0], lanes):
+        mine = [m for m in net.movements if m.from_lane == lane]
+        rows = trace[np.isin(trace[:, 2], [m.index for m in mine])]
+        for k in np.unique(rows[:, 1]):
+            r = rows[rows[:, 1] == k]
+            hv = bool(r[0, 5])
+            ax.plot(r[:, 0], r[:, 3], lw=0.8, color="0.6" if hv else "tab:blue",
+                    alpha=0.8 if hv else 1.0)
+        ax.axhline(0.0, color="k", lw=0.8)
+        turns = ", ".join(sorted({TURN_NAMES.get(m.direction, m.direction) for m in mine}))
+        ax.set_title(f"approach {approach}, lane {lane} ({turns})", fontsize=9)
+        ax.set_ylabel("to the stop line [m]")
+        ax.set_ylim(-30, 160)
+        ax.grid(alpha=0.3)
+    axes[0, 0].plot([], [], color="tab:blue", label="CAV")
+    axes[0, 0].plot([], [], color="0.6", label="HV")
+    axes[0, 0].legend(fontsize=8, loc="upper right")
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title or "time-space diagram", fontsize=10)
     fig.tight_layout()
     return _save(fig, out)
 
@@ -219,9 +226,11 @@ def conflict_occupancy(trace: np.ndarray, conflicts: ConflictPoints,
 
 
 def plot_conflict_occupancy(trace: np.ndarray, conflicts: ConflictPoints,
-                            vehicle_length: float, out: Path, title: str = "") -> Path:
+                            vehicle_length: float, out: Path, title: str = "",
+                            net: NetFile | None = None) -> Path:
     """Which conflict points are covered over time: one row per point, white when free, blue
-    when one vehicle covers it, red when two or more do (a conflict in space and time)."""
+    when one vehicle covers it, red when two or more do (a conflict in space and time); with
+    `net`, beside it a map of the junction's paths with every point at its place and number."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -229,14 +238,30 @@ def plot_conflict_occupancy(trace: np.ndarray, conflicts: ConflictPoints,
     from matplotlib.colors import ListedColormap
 
     times, count = conflict_occupancy(trace, conflicts, vehicle_length)
-    fig, ax = plt.subplots(figsize=(10, 5))
+    if net is None:
+        fig, ax = plt.subplots(figsize=(10, 5))
+    else:
+        fig, (where, ax) = plt.subplots(1, 2, figsize=(15, 6),
+                                        gridspec_kw={"width_ratios": [1, 1.6]})
+        for m in net.movements:
+            path, _ = net.movement_path(m)
+            where.plot(path[:, 0], path[:, 1], color="0.75", lw=0.8)
+        where.scatter(conflicts.xy[:, 0], conflicts.xy[:, 1], s=12, color="tab:red")
+        for i, (x, y) in enumerate(conflicts.xy):
+            where.annotate(str(i), (x, y), fontsize=7, xytext=(2, 2), textcoords="offset points")
+        where.set_aspect("equal")
+        where.set_xlabel("x [m]")
+        where.set_ylabel("y [m]")
+        where.set_title("conflict points: number and place (grey: the movements' paths)",
+                        fontsize=9)
     extent = (times[0], times[-1], conflicts.count - 0.5, -0.5) if len(times) else None
     ax.imshow(np.minimum(count, 2), aspect="auto", interpolation="nearest", extent=extent,
               cmap=ListedColormap(["white", "tab:blue", "tab:red"]), vmin=0, vmax=2)
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("conflict point")
+    ax.set_ylabel("conflict point (number on the map)")
     shared = int((count >= 2).any(axis=0).sum())
     ax.set_title(f"{title or 'occupancy of the conflict points'}\n"
-                 f"steps with a point covered by two vehicles (red): {shared}", fontsize=10)
+                 f"blue: one vehicle on the point; red: two (steps with red: {shared})",
+                 fontsize=10)
     fig.tight_layout()
     return _save(fig, out)
