@@ -228,7 +228,7 @@ def test_bad_checkpoints_and_resumes_fail_in_one_line(tmp_path):
     fails(subprocess.run([*ev, "--method", "harl", "--checkpoint", str(bad)],
                          capture_output=True, text=True), "no usable actor")
     fails(subprocess.run([*ev, "--method", "lqf", "--checkpoint", str(out / "policy.pt")],
-                         capture_output=True, text=True), "learned methods only")
+                         capture_output=True, text=True), "driven by a policy only")
     assert not (tmp_path / "ev").exists()
 
 
