@@ -63,12 +63,12 @@ class TrainConfig:
                            "none: --flow alone", "veh/lane/h", allowed="each in (0, 3600]")
     mix_hv_shares: str = param("", "comma-separated HV shares to train over, each with every "
                                "flow in turn; none: --hv-share alone", allowed="each in [0, 1]")
-    rewards: str = param("safety", "reward scheme: paper (the paper's table-based rewards "
+    rewards: str = param("paper", "reward scheme: paper (the paper's table-based rewards "
                          "alone) or safety (they, plus a cost of collisions and of waiting "
                          "that grows; rl/rewards.py)", allowed="paper, safety")
-    hold_rule: int = param(0, "the paper's HOLD rule: a CAV that clashes but was assigned at "
+    hold_rule: int = param(1, "the paper's HOLD rule: a CAV that clashes but was assigned at "
                            "the previous decision keeps its speed (1, the paper), or takes its "
-                           "agents' action (0; docs/design.md, 'The HOLD rule')", "", ge=0,
+                           "agents' action (0; docs/design.md, 'Reward schemes')", "", ge=0,
                            le=1)
 
     def __post_init__(self) -> None:

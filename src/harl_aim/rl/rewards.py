@@ -3,8 +3,8 @@ arrays, and the reward schemes a learned method can be trained with.
 
 `paper`: the paper's rewards alone. They are table-based: "clashed" and "clash" come from the
 expected reservation table, and SUMO's collision signal ends an agent's task without a cost, so
-a collision is never dearer than a step in the zone. `safety` (the default for training, beyond
-the paper; docs/design.md, "Reward schemes") adds two terms to the paper's:
+a collision is never dearer than a step in the zone. `safety` (beyond the paper; measured no
+better in one training run, docs/design.md, "Reward schemes") adds two terms to the paper's:
 - a collision costs `collision` in the step SUMO reports it, to every agent in charge of the CAV
   then (the lower agent of its zone and the upper agent whose decision runs);
 - waiting is dear and grows dearer: a CAV slower than `wait_speed` in the zones pays, per step
