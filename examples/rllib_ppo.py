@@ -8,7 +8,7 @@ this project's metrics:
 One progress line per iteration; after each, the checkpoint (RLlib's `algo.save()`, written
 whole, then renamed into place) holds the policy and, in `harl_aim_env.json`, the environment's
 settings, which `--method rllib` applies. The rewards are the project's (`--rewards`, default
-`safety`).
+`paper`, as `harl-aim train`).
 """
 
 from __future__ import annotations
@@ -33,9 +33,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h]")
     p.add_argument("--hv-share", type=float, default=0.5)
     p.add_argument("--episode-length", type=float, default=300.0, help="[s] per episode")
-    p.add_argument("--rewards", default="safety", help="paper or safety (rl/rewards.py)")
+    p.add_argument("--rewards", default="paper", help="paper or safety (rl/rewards.py)")
     p.add_argument("--env-runners", type=int, default=1, help="SUMO processes that sample")
-    p.add_argument("--batch", type=int, default=4000, help="agent steps per iteration")
+    p.add_argument("--batch", type=int, default=4000,
+                   help="environment steps (0.5 s each) sampled per iteration")
     p.add_argument("--seed", type=int, default=1)
     return p.parse_args(argv)
 
