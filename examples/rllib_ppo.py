@@ -61,7 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     config = (
         PPOConfig()
         .environment(RLlibIntersectionEnv, env_config=env_config)
-        .env_runners(num_env_runners=ns.env_runners, num_envs_per_env_runner=1)
+        # a batch of thousands of steps takes longer than RLlib's default wait of 60 s
+        .env_runners(num_env_runners=ns.env_runners, num_envs_per_env_runner=1,
+                     sample_timeout_s=3600.0)
         .multi_agent(policies={POLICY_ID},
                      policy_mapping_fn=lambda agent_id, episode, **kwargs: POLICY_ID)
         .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={POLICY_ID: RLModuleSpec(

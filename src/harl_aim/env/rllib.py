@@ -8,9 +8,9 @@ environment, as CAVs come and go:
   have just finished (RLlib's checks ask every key of a step's dicts to be an agent);
 - RLlib fixes its per-agent space dicts when it builds its runner, so `possible_agents` (and
   `observation_spaces`, `action_spaces`) name every vehicle index any demand of the episode's
-  length can reach: `v0` ... `v{B-1}`, B three times the first demand's vehicles plus 100, far
-  above any Poisson draw of the same flows (a demand beyond it is refused in one line). Every
-  agent has the same spaces;
+  length can reach: `v0` ... `v{B-1}`, B = n + 10 sqrt(n) + 100 for the first demand's n
+  vehicles, ten standard deviations above a Poisson count of the same flows (a demand beyond it
+  is refused in one line). Every agent has the same spaces;
 - `terminateds["__all__"]` stays False (the junction never ends by itself) and
   `truncateds["__all__"]` is True at the episode's end;
 - a reset without a seed draws the next demand (seed, seed + 1, ...), so that an RLlib runner,
@@ -45,7 +45,8 @@ class RLlibIntersectionEnv(MultiAgentEnv):
         self._next_seed = self.env.default_seed
         self.observation_space_shared = self.env.observation_space("v0")
         self.action_space_shared = self.env.action_space("v0")
-        self.max_vehicles = 3 * len(self.env.process.scenario.demand) + 100
+        n = len(self.env.process.scenario.demand)
+        self.max_vehicles = int(n + 10 * n ** 0.5 + 100)
         self.possible_agents = [vehicle_id(k) for k in range(self.max_vehicles)]
         self.observation_spaces = dict.fromkeys(self.possible_agents,
                                                 self.observation_space_shared)
