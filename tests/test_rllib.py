@@ -60,15 +60,16 @@ def test_ppo_two_iterations_then_evaluate_the_saved_policy(tmp_path):
         capture_output=True, text=True, timeout=900, cwd=tmp_path)
     assert train.returncode == 0, train.stderr[-2000:]
     assert "iteration 2:" in train.stdout and (out / "harl_aim_env.json").is_file()
-    ev = subprocess.run(
+    ev = subprocess.run(  # a relative --policy, as a user types it
         [sys.executable, "-m", "harl_aim.cli", "evaluate", "--method", "rllib", "--policy",
-         str(out), "--flow", "900", "--hv-share", "0.3", "--duration", "60", "--warmup", "20",
-         "--out", str(tmp_path / "ev")], capture_output=True, text=True, timeout=600)
+         "ppo", "--flow", "900", "--hv-share", "0.3", "--duration", "60", "--warmup", "20",
+         "--out", str(tmp_path / "ev")], capture_output=True, text=True, timeout=600,
+        cwd=tmp_path)
     assert ev.returncode == 0, ev.stderr[-2000:]
     metrics = json.loads((tmp_path / "ev" / "metrics.json").read_text())
     assert metrics["method"] == "rllib" and metrics["vehicles_measured"] > 0
     config = json.loads((tmp_path / "ev" / "config.json").read_text())
-    assert config["policy"]["path"] == str(out) and config["policy"]["sha256"] != "missing"
+    assert config["policy"]["path"] == "ppo" and config["policy"]["sha256"] != "missing"
     # a policy of another layout is one line and exit 2
     from harl_aim.scenario.examples import t_junction
 

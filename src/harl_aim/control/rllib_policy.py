@@ -60,7 +60,9 @@ class RLlibPolicy(Controller):
         self._torch = torch
         torch.set_num_threads(1)  # the same actions on any runner (see control/learned.py)
         try:
-            self.module = RLModule.from_checkpoint(str(modules / self.module_id))
+            # an absolute path: RLlib reads it through pyarrow, which takes a relative one for
+            # a URI without a scheme and fails
+            self.module = RLModule.from_checkpoint(str((modules / self.module_id).resolve()))
         except Exception as exc:
             raise UsageError(f"--policy {self.checkpoint}: RLlib cannot load module "
                              f"{self.module_id!r} ({type(exc).__name__}: "
