@@ -12,7 +12,7 @@ import io
 from pathlib import Path
 
 from harl_aim.io import atomic_write_text
-from harl_aim.report.compare_tables import cells, fmt_cell
+from harl_aim.report.compare_tables import cells, fmt_cell, over_seeds
 from harl_aim.report.table import COLUMNS
 
 # flow -> method -> (C [1/h], t_cross [s], std_t [s], F [ml/veh])
@@ -49,8 +49,7 @@ def _paper_cells(flow: float, method: str) -> list[str]:
 def _title(flow: float, n_seeds: int, hv_share: float) -> str:
     table = TABLE_OF_FLOW.get(flow)
     which = f"the paper's Table {table}" if table else "no table of the paper"
-    return (f"Flow {flow:g} veh/lane/h, HV share {hv_share:g} ({which}); ours: mean ± 95 % CI "
-            f"over {n_seeds} seeds")
+    return f"Flow {flow:g} veh/lane/h, HV share {hv_share:g} ({which}); ours: {over_seeds(n_seeds)}"
 
 
 def _header() -> list[str]:
