@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -95,17 +94,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def save(algo, out: Path, env_config: dict) -> None:
     """The checkpoint, written whole into a scratch folder and renamed into place."""
-    out = Path(out).resolve()
-    scratch = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-    shutil.rmtree(scratch, ignore_errors=True)
-    algo.save(str(scratch))
-    (scratch / ENV_FILE).write_text(json.dumps({"env_config": env_config,
-                                                "policy_id": POLICY_ID}, indent=2))
-    old = out.with_name(f".{out.name}.old-{os.getpid()}")
-    if out.exists():
-        os.replace(out, old)
-    os.replace(scratch, out)
-    shutil.rmtree(old, ignore_errors=True)
+    from harl_aim.io import written_whole
+
+    with written_whole(Path(out).resolve()) as scratch:
+        algo.save(str(scratch))
+        (scratch / ENV_FILE).write_text(json.dumps({"env_config": env_config,
+                                                    "policy_id": POLICY_ID}, indent=2))
 
 
 if __name__ == "__main__":

@@ -9,7 +9,6 @@ import argparse
 import dataclasses
 import json
 import os
-import shutil
 import sys
 import tempfile
 import time
@@ -24,6 +23,8 @@ from harl_aim.scenario import FLOW_LEVELS, ScenarioConfig, build_scenario
 
 SCENARIO_FLAGS = ["flow", "hv_share", "turn_share", "approach_length", "exit_length",
                   "lane_width", "speed_limit"]
+SWEEP_FLOW = 900.0
+"""The flow of `sweep` without --flow (or --demand) [veh/lane/h]: the paper's medium one."""
 DEFAULT_FLOWS = ",".join(f"{flow:g}" for flow in FLOW_LEVELS.values())
 """The paper's three demand levels [veh/lane/h]."""
 
@@ -237,7 +238,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", type=Path, required=True,
                     help="folder for runs, tables and plot " + flag_spec("", OUT_RANGE, None))
     sw.add_argument("--flow", type=float, help="arrival rate on each incoming lane "
-                    + flag_spec("veh/lane/h", "(0, 3600]", 900))
+                    + flag_spec("veh/lane/h", "(0, 3600]", f"{SWEEP_FLOW:g}"))
     _add_grid_flags(sw, methods=",".join(REPRODUCED), flows=False, shares="0,0.2,0.5,0.8,1")
     _add_demand(sw)
 
@@ -296,22 +297,17 @@ def _interrupted(exc: Exception) -> None:
 
 
 def _cmd_scenario_build(ns: argparse.Namespace) -> None:
-    from harl_aim.io import move_into_place, scratch_folder
+    from harl_aim.io import holds_files, written_whole
 
     run = from_args(RunConfig, ns)
     cfg = from_args(ScenarioConfig, ns)
     out = Path(ns.out)
-    if out.exists() and any(out.iterdir()) and not ns.force:
+    if holds_files(out) and not ns.force:
         raise UsageError(f"--out {out} is not empty; choose another folder, or add --force to "
                          "replace what it holds")
-    scratch = scratch_folder(out)  # written whole, then renamed: never half a scenario
-    try:
+    with written_whole(out) as scratch:  # never half a scenario
         sc = build_scenario(cfg, scratch, end_time=run.end_time, seed=run.seed,
                             step_length=run.step_length, net_file=ns.net, demand_file=ns.demand)
-        move_into_place(scratch, out)
-    except BaseException:
-        shutil.rmtree(scratch, ignore_errors=True)
-        raise
 
     def there(path: Path) -> Path:
         return out / Path(path).relative_to(scratch)
@@ -405,7 +401,7 @@ def _cmd_sweep(ns: argparse.Namespace) -> int:
     from harl_aim.experiments.grid import Interrupted
     from harl_aim.experiments.sweep import sweep
 
-    grid = _grid(ns, _list(ns.methods, str, "--methods"), (ns.flow or 900.0,),
+    grid = _grid(ns, _list(ns.methods, str, "--methods"), (ns.flow or SWEEP_FLOW,),
                  _list(ns.hv_shares, float, "--hv-shares"))
     try:
         rc, tables, plot = sweep(grid, ns.out, _log)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +13,7 @@ from harl_aim.config import check_fields, param
 from harl_aim.control import Controller, make_controller
 from harl_aim.control.learned import policy_identity
 from harl_aim.errors import UsageError
-from harl_aim.io import atomic_write_json, atomic_write_text, move_into_place, scratch_folder
+from harl_aim.io import atomic_write_json, atomic_write_text, holds_files, written_whole
 from harl_aim.metrics import Recorder, Summary, summarize
 from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
 from harl_aim.metrics.collisions import collision_rows, collisions_csv
@@ -122,14 +121,10 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
     controller = make_controller(run.method, checkpoint, settings)
     if demand_file is not None:
         read_demand_file(demand_file)  # a bad file is one line before its digest is taken
-    config = {
-        "run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
-        "vehicles": dataclasses.asdict(VehicleSpec()),
-        "net": str(net_file) if net_file else "generated", "demand": demand_identity(demand_file),
-        "controller": controller.settings(),
-        **({"policy": policy} if (policy := policy_identity(run.method, checkpoint)) else {})}
+    config = run_config(run, scenario_cfg, controller.settings(), net_file=net_file,
+                        checkpoint=checkpoint, demand_file=demand_file)
     out = Path(out)
-    if out.exists() and any(out.iterdir()):
+    if holds_files(out):
         summary = reusable(out, config, traced=trace is not None)
         if summary is not None and not force:
             if log is not None:
@@ -139,8 +134,7 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
         if not force:
             raise UsageError(f"--out {out} holds other results (not a complete run with these "
                              "settings); choose another folder, or add --force to replace them")
-    scratch = scratch_folder(out)
-    try:
+    with written_whole(out) as scratch:  # a failure or Ctrl-C leaves `out` as it was
         scenario = build_scenario(scenario_cfg, scratch / "scenario", end_time=run.end_time,
                                   seed=run.seed, step_length=run.step_length, net_file=net_file,
                                   demand_file=demand_file)
@@ -158,18 +152,30 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
         atomic_write_json(scratch / "metrics.json", {"method": run.method,
                                                      **summary_dict(summary),
                                                      **controller.report()})
-        move_into_place(scratch, out)
-    except BaseException:  # refused, failed or stopped: nothing of this run is left
-        shutil.rmtree(scratch, ignore_errors=True)
-        raise
     return summary
 
 
+def run_config(run: RunConfig, scenario_cfg: ScenarioConfig, controller_settings: dict, *,
+               net_file: Path | None = None, checkpoint: str | None = None,
+               demand_file: Path | None = None) -> dict:
+    """What a run's config.json records: every setting its results depend on (the policy by
+    its digest, the demand file by its content's). Two runs with the same record are the same
+    run."""
+    policy = policy_identity(run.method, checkpoint)
+    return {"run": dataclasses.asdict(run), "scenario": dataclasses.asdict(scenario_cfg),
+            "vehicles": dataclasses.asdict(VehicleSpec()),
+            "net": str(net_file) if net_file else "generated",
+            "demand": demand_identity(demand_file), "controller": controller_settings,
+            **({"policy": policy} if policy else {})}
+
+
 def reusable(out: Path, config: dict, traced: bool = False) -> Summary | None:
-    """The summary of the complete run in `out` when it was made with exactly `config` (and
-    traced, if `traced`), else None."""
+    """The summary of the complete run in `out` when it was made with exactly `config`
+    (`run_config`'s record; and traced, if `traced`), else None."""
     try:
-        if json.loads((out / "config.json").read_text()) != json.loads(json.dumps(config)):
+        # a folder from before demand files recorded none: its arrivals were Poisson
+        stored = {"demand": "poisson", **json.loads((out / "config.json").read_text())}
+        if stored != json.loads(json.dumps(config)):
             return None
         metrics = json.loads((out / "metrics.json").read_text())
         if not all((out / name).is_file() for name in RESULT_FILES) or \

@@ -4,11 +4,12 @@ folder is written whole in a scratch folder beside it, then renamed into place."
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -60,22 +61,37 @@ def atomic_write_with(path: Path, write: Callable[[Path], None]) -> None:
         raise
 
 
-def scratch_folder(out: Path) -> Path:
-    """A fresh scratch folder beside `out` for a result written whole, then renamed into place
-    by `move_into_place` (`.NAME.tmp-PID`: the runner's cleanup knows the pattern)."""
+@contextlib.contextmanager
+def written_whole(out: Path) -> Iterator[Path]:
+    """A result folder written whole: the block writes into the scratch folder it is given
+    (`.NAME.tmp-PID` beside `out`); when the block ends, the scratch folder is renamed to
+    `out`, and only then does what `out` held before go. If the block raises (a fault,
+    Ctrl-C), the scratch folder is removed and `out` stays as it was."""
     out = Path(out)
     scratch = out.with_name(f".{out.name}.tmp-{os.getpid()}")
     shutil.rmtree(scratch, ignore_errors=True)
-    return scratch
+    try:
+        yield scratch
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if out.exists():
+            old = out.with_name(f".{out.name}.old-{os.getpid()}")
+            os.replace(out, old)
+            os.replace(scratch, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(scratch, out)
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
 
 
-def move_into_place(scratch: Path, out: Path) -> None:
-    """Rename the finished `scratch` to `out`; what `out` held before goes only then."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-        os.replace(scratch, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(scratch, out)
+def leftovers(parent: Path, name: str = "*") -> list[Path]:
+    """What `written_whole` leaves in `parent` for `name` when its process is killed midway:
+    scratch folders, and old folders whose replacement was under way."""
+    return [*Path(parent).glob(f".{name}.tmp-*"), *Path(parent).glob(f".{name}.old-*")]
+
+
+def holds_files(folder: Path) -> bool:
+    """`folder` exists and is not empty."""
+    folder = Path(folder)
+    return folder.is_dir() and any(folder.iterdir())

@@ -20,10 +20,8 @@ from pathlib import Path
 
 from harl_aim.cluster import init_ray
 from harl_aim.control import make_controller
-from harl_aim.control.learned import policy_identity
-from harl_aim.evaluate import RunConfig, demand_identity, evaluate
-from harl_aim.io import atomic_write_text
-from harl_aim.metrics.aggregate import Summary
+from harl_aim.evaluate import RunConfig, evaluate, reusable, run_config
+from harl_aim.io import atomic_write_text, leftovers
 from harl_aim.scenario import ScenarioConfig
 
 
@@ -59,23 +57,12 @@ def run_folder(out: Path, method: str, flow: float, seed: int, demand: bool = Fa
 
 
 def is_complete(spec: RunSpec) -> bool:
-    """The folder holds metrics of every field, for exactly the requested settings."""
-    try:
-        metrics = json.loads((spec.folder / "metrics.json").read_text())
-        config = json.loads((spec.folder / "config.json").read_text())
-    except (OSError, ValueError):
-        return False
-    fields = {f.name for f in dataclasses.fields(Summary)}
-    return (fields <= set(metrics) and metrics.get("method") == spec.method
-            and config.get("run") == dataclasses.asdict(spec.run)
-            and config.get("scenario") == dataclasses.asdict(spec.scenario)
-            and config.get("policy") == policy_identity(spec.method, spec.checkpoint)
-            and config.get("net") == (str(spec.net) if spec.net else "generated")
-            and config.get("demand", "poisson") == demand_identity(spec.demand)
-            and config.get("controller") == controller_settings(
-                spec.method, spec.checkpoint, json.dumps(spec.settings, sort_keys=True))
-            and (spec.folder / "vehicles.csv").is_file()
-            and (spec.folder / "collisions.csv").is_file())
+    """The folder holds the complete results of exactly the requested settings (`evaluate`'s
+    own test for keeping a folder)."""
+    config = run_config(spec.run, spec.scenario, controller_settings(
+        spec.method, spec.checkpoint, json.dumps(spec.settings, sort_keys=True)),
+        net_file=spec.net, checkpoint=spec.checkpoint, demand_file=spec.demand)
+    return reusable(spec.folder, config) is not None
 
 
 @functools.cache
@@ -107,8 +94,7 @@ RUN_ATTEMPTS = 2
 
 def _clear_scratch(spec: RunSpec) -> None:
     """The scratch folders a dead worker left for this run."""
-    for scratch in [*spec.folder.parent.glob(f".{spec.folder.name}.tmp-*"),
-                    *spec.folder.parent.glob(f".{spec.folder.name}.old-*")]:
+    for scratch in leftovers(spec.folder.parent, spec.folder.name):
         shutil.rmtree(scratch, ignore_errors=True)
 
 
@@ -122,9 +108,9 @@ def _failed(spec: RunSpec, why: str) -> dict:
 
 def remove_scratch(out: Path) -> None:
     """Delete scratch folders of runs that never finished (interrupted or killed)."""
-    runs = out / "runs"
-    for scratch in [*runs.glob("*/*/.*.tmp-*"), *runs.glob("*/*/.*.old-*")]:
-        shutil.rmtree(scratch, ignore_errors=True)
+    for parent in (out / "runs").glob("*/*"):
+        for scratch in leftovers(parent):
+            shutil.rmtree(scratch, ignore_errors=True)
 
 
 def run_all(specs: list[RunSpec], workers: int, address: str | None,
