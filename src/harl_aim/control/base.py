@@ -120,7 +120,7 @@ def _load_plugin(name: str) -> None:
             raise UsageError(f"{where} failed to load: {type(exc).__name__}: {exc}") from None
     else:
         module_name, _, attr = name.partition(":")
-        where = f"--method {name}"
+        where = f"method {name}"
         if not module_name or not attr or not module_name.replace(".", "_").isidentifier():
             raise UsageError(f"unknown method {name!r}; known: {', '.join(known_methods())}, "
                              "or package.module:Class for a controller of your own")
