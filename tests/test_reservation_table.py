@@ -105,3 +105,34 @@ def test_invariants_on_the_default_junction(default_scenario, vs):
         np.testing.assert_array_equal(getattr(t, field), getattr(same, field))
     # every clash has a partner: Lc never holds a vehicle alone
     assert t.clash.sum() == 0 or t.clashed.sum() >= 1
+
+
+def test_window_arrivals_keep_a_stopped_vehicles_claim():
+    # A stands 3 m before the line (the point is 8 m ahead), B comes at 10 m/s from 15 m
+    # (20 m ahead). By d/v (the paper) A is on the point from 80 s on, out of the 10 s
+    # horizon, and B from 2.0 s to 2.5 s: nobody clashes. With windows each may be there from
+    # the earliest time it can get there, accelerating at 2.5 m/s^2: A from
+    # sqrt(2 * 8 / 2.5) = 2.53 s (and 13 m at 0.1 m/s is beyond the horizon), B from
+    # (sqrt(10^2 + 2 * 2.5 * 20) - 10) / 2.5 = 1.66 s to 2.5 s. So A holds slots 25..99, B
+    # 16..24, and B, assigned after A, clashes with it.
+    from harl_aim.scenario.config import VehicleSpec
+    vehicles = VehicleSpec()
+    assert vehicles.accel == 2.5 and vehicles.max_speed == 15.0
+    args = (one_point(), np.array([0, 1]), np.array([3.0, 15.0]), np.array([0.0, 10.0]), 5.0)
+    paper = build_table(*args, CFG)
+    assert not paper.clash.any() and not paper.clashed.any()
+    window = ReservationBuilder(args[0], ReservationConfig(arrival="window"), vehicles).build(
+        *args[1:], None)
+    assert (window.holder[0, 25:] == 0).all() and (window.holder[0, 16:25] == 1).all()
+    assert not window.occupied[0, :16].any()
+    assert list(window.clash) == [False, True] and list(window.clashed) == [True, False]
+
+
+def test_earliest_arrival_accelerates_then_cruises():
+    from harl_aim.reservation.table import earliest_arrival
+    t = earliest_arrival(np.array([0.0, -2.0, 8.0, 45.0, 100.0]), np.array([0, 0, 0, 0, 15.0]),
+                         accel=2.5, max_speed=15.0)
+    # 45 m from rest: 6 s to reach 15 m/s (45 m), so exactly 6 s; at top speed 100 m: 6.67 s
+    np.testing.assert_allclose(t, [0.0, 0.0, np.sqrt(2 * 8 / 2.5), 6.0, 100 / 15])
+    with pytest.raises(Exception, match="arrival"):
+        ReservationConfig(arrival="soon")

@@ -14,6 +14,13 @@ Where the paper is vague (docs/design.md, "Reservation table"):
 - speeds below `stopped_speed` count as `stopped_speed`, so d/v never divides by zero and a
   stopped vehicle's intervals start far in the future unless it stands on the point;
 - slots are [floor(start / slot), floor(end / slot)], both ends included.
+
+`arrival` (beyond the paper; docs/design.md, "Arrival windows") picks how a vehicle's interval
+starts: `speed` is the paper's d/v; `window` starts it at the earliest time the vehicle can
+reach the point (accelerating from its speed at the vehicles' acceleration up to their maximum
+speed) and still ends it at (d + l)/v, so the interval covers every time the vehicle may be on
+the point. Under `speed` a vehicle that stops before the junction leaves the table, clashing
+with nobody; under `window` it keeps its claim on the points ahead of it.
 """
 
 from __future__ import annotations
@@ -22,11 +29,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.config import check_fields, param
+from harl_aim.config import FieldError, check_fields, param
+from harl_aim.scenario.config import VehicleSpec
 from harl_aim.scenario.conflicts import ConflictPoints
 
 #: Status of a vehicle after the table is built from a snapshot.
 ASSIGNED, HOLD, UNASSIGNED = 0, 1, 2
+ARRIVALS = ("speed", "window")
 """ASSIGNED: no clash. HOLD: clashes but was assigned at the previous step, so it keeps that
 assignment (its RL action is not applied; it holds its speed). UNASSIGNED: clashes and was not
 assigned before ("conflicted and unassigned" until the next step)."""
@@ -38,9 +47,15 @@ class ReservationConfig:
     horizon: int = param(100, "number of future slots T_r", "slots", ge=1)
     stopped_speed: float = param(0.1, "speeds below this count as this (no division by 0)",
                                  "m/s", gt=0)
+    arrival: str = param("speed", "when a vehicle's interval on a point starts: speed (d/v, "
+                         "the paper) or window (the earliest time it can get there)",
+                         allowed="speed, window")
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.arrival not in ARRIVALS:
+            raise FieldError("arrival", f"must be one of {', '.join(ARRIVALS)} "
+                             f"(got {self.arrival!r})")
 
 
 @dataclass(frozen=True)
@@ -82,9 +97,15 @@ class _PathConflictPoints:
 class ReservationBuilder:
     """Builds the table of one junction from snapshots; the path arrays are made once."""
 
-    def __init__(self, conflicts: ConflictPoints, cfg: ReservationConfig | None = None) -> None:
+    def __init__(self, conflicts: ConflictPoints, cfg: ReservationConfig | None = None,
+                 vehicles: VehicleSpec | None = None) -> None:
+        """`vehicles`: their acceleration and top speed give the `window` arrivals."""
         self.paths = _PathConflictPoints(conflicts)
         self.cfg = cfg or ReservationConfig()
+        if self.cfg.arrival == "window" and vehicles is None:
+            raise ValueError("window arrivals need the vehicles' acceleration and top speed")
+        self._reach = None if self.cfg.arrival == "speed" else (vehicles.accel,
+                                                                 vehicles.max_speed)
 
     def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
               length: float | np.ndarray,
@@ -92,12 +113,23 @@ class ReservationBuilder:
         """M, Lc and the statuses for the vehicles of one snapshot; `assigned_before` (N,)
         says which vehicles were assigned at the previous step."""
         return _build(self.paths, self.cfg, movement, dist_to_stop, speed, length,
-                      assigned_before)
+                      assigned_before, self._reach)
+
+
+def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float, max_speed: float) -> np.ndarray:
+    """[s] The earliest time a vehicle at speed `v` can cover `d` metres, accelerating at
+    `accel` up to `max_speed` (0 where d <= 0)."""
+    d, v = np.maximum(d, 0.0), np.minimum(v, max_speed)
+    t_top = (max_speed - v) / accel
+    d_top = v * t_top + accel * t_top ** 2 / 2
+    rising = (np.sqrt(v ** 2 + 2 * accel * d) - v) / accel
+    return np.where(d <= d_top, rising, t_top + (d - d_top) / max_speed)
 
 
 def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndarray,
            dist_to_stop: np.ndarray, speed: np.ndarray, length: float | np.ndarray,
-           assigned_before: np.ndarray | None) -> ReservationTable:
+           assigned_before: np.ndarray | None,
+           reach: tuple[float, float] | None = None) -> ReservationTable:
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -111,7 +143,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     point = paths.point[flat]
     d = dist_to_stop[vehicle] + paths.at[flat]  # front to point [m]; negative once past it
     v = np.maximum(speed[vehicle], cfg.stopped_speed)
-    start = np.floor(d / v / cfg.slot_length)
+    arrive = d / v if reach is None else earliest_arrival(d, speed[vehicle], *reach)
+    start = np.floor(arrive / cfg.slot_length)
     end = np.floor((d + length[vehicle]) / v / cfg.slot_length)
     keep = (d + length[vehicle] > 0) & (end >= 0) & (start <= horizon - 1)
     vehicle, point = vehicle[keep], point[keep]

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from harl_aim.metrics import Recorder, summarize
+from harl_aim.reservation import ReservationConfig
 from harl_aim.rl.config import TrainConfig
 from harl_aim.rl.process import DecisionConfig, DecisionProcess, Outcome, RoleBatch, learned_method
 from harl_aim.rl.rollout import Rollout
@@ -37,7 +38,9 @@ class Transitions:
     (truncated, not done) is dropped rather than bootstrapped: it is one per CAV and episode.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, reward_scale: float = 1.0) -> None:
+        """`reward_scale`: the rewards the memories get are the outcomes' times this."""
+        self.reward_scale = reward_scale
         self._decision: dict[int, tuple[np.ndarray, float]] = {}
         self._awaiting: dict[int, tuple[np.ndarray, float, float]] = {}
         self.ready: list[tuple[np.ndarray, float, float, np.ndarray, float]] = []
@@ -66,7 +69,8 @@ class Transitions:
         obs, a, r, nxt, d = zip(*self.ready)
         self.ready.clear()
         return (np.stack(obs).astype(np.float16), np.array(a, dtype=np.float32)[:, None],
-                np.array(r, dtype=np.float32), np.stack(nxt).astype(np.float16),
+                np.array(r, dtype=np.float32) * self.reward_scale,
+                np.stack(nxt).astype(np.float16),
                 np.array(d, dtype=np.float32))
 
 
@@ -104,7 +108,8 @@ class Collector:
         self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="harl-collect-"))
         self.process_class = learned_method(cfg.method)
         self.agents = self.process_class.agents
-        self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule)
+        self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
+                                       reservation=ReservationConfig(arrival=cfg.arrival))
         self.scenario: Scenario | None = None
         self.episode = 0
         self.rollout: Rollout | None = None
@@ -137,7 +142,7 @@ class Collector:
         self.recorder = Recorder(len(scenario.demand), scenario.net.path_lengths,
                                  scenario.step_length)
         self.rollout = Rollout(self._process, start=self.cfg.warmup, recorder=self.recorder)
-        self.pairs = {a: Transitions() for a in self.agents}
+        self.pairs = {a: Transitions(self.cfg.reward_scale) for a in self.agents}
         self.running = {a: np.zeros(len(scenario.demand)) for a in self.agents}
         # the random actions of the start: a stream of their own per episode, so that a resumed
         # training draws what an uninterrupted one would

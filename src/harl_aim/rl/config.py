@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from harl_aim.config import FieldError, check_fields, param
+from harl_aim.reservation import ReservationConfig
 from harl_aim.rl.process import learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
 
@@ -70,9 +71,20 @@ class TrainConfig:
                            "the previous decision keeps its speed (1, the paper), or takes its "
                            "agents' action (0; docs/design.md, 'Reward schemes')", "", ge=0,
                            le=1)
+    arrival: str = param("speed", "where the expected reservation table puts a vehicle on a "
+                         "conflict point: from d/v on (speed, the paper) or from the earliest "
+                         "time it can get there (window; docs/design.md, 'Arrival windows')",
+                         allowed="speed, window")
+    checkpoint_every: int = param(1, "epochs between two saves of checkpoints/last.pt, the "
+                                  "state --resume needs (it holds the replay memories, GBs); "
+                                  "the last epoch is always saved", "epochs", ge=1, le=100_000)
+    reward_scale: float = param(1.0, "the agents learn from the rewards times this (the log "
+                                "shows them unscaled; the paper's -300 against SAC's target "
+                                "entropy: docs/design.md, 'Reward scale')", "", gt=0, le=1000)
 
     def __post_init__(self) -> None:
         check_fields(self)
+        ReservationConfig(arrival=self.arrival)  # an unknown name is one line
         learned_method(self.method)  # an unknown name is one line naming the known ones
         reward_scheme(self.rewards)
         for name, (low, high) in (("mix_flows", (0.0, 3600.0)), ("mix_hv_shares", (0.0, 1.0))):

@@ -135,7 +135,8 @@ class DecisionProcess(ABC):
         self.rewards = reward_scheme(rewards)
         self.steps_per_decision = steps_per_decision(scenario.step_length)
         self._observer = ObservationBuilder(scenario, self.config.observation)
-        self._tables = ReservationBuilder(scenario.conflicts, self.config.reservation)
+        self._tables = ReservationBuilder(scenario.conflicts, self.config.reservation,
+                                          scenario.vehicles)
 
     # -- the state of one decision --------------------------------------------------------------
     def begin(self, snap: Snapshot) -> None:

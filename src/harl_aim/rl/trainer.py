@@ -109,7 +109,8 @@ class Trainer:
     # -- the configuration a checkpoint must match -------------------------------------------
     def settings(self) -> dict[str, Any]:
         train = dataclasses.asdict(self.cfg)
-        train.pop("epochs")  # a resumed run may train for more epochs
+        for key in ("epochs", "checkpoint_every"):  # a resumed run may change these
+            train.pop(key)
         def digest(path: Path | None) -> str | None:
             return None if path is None else hashlib.sha256(path.read_bytes()).hexdigest()[:16]
 
@@ -278,10 +279,15 @@ class Trainer:
                 "torch_rng": torch.get_rng_state()}
 
     def load_state(self, data: dict[str, Any], source: Path) -> None:
-        if data.get("settings") != self.settings():
-            theirs, ours = data.get("settings") or {}, self.settings()
+        # a setting added after the checkpoint was written had its default then
+        theirs, ours = data.get("settings") or {}, self.settings()
+        added = {"train": dataclasses.asdict(TrainConfig()),
+                 "sac": dataclasses.asdict(SACConfig())}
+        theirs = {part: {**{k: v for k, v in added.get(part, {}).items() if k in ours[part]},
+                         **(theirs.get(part) or {})} for part in ours}
+        if theirs != ours:
             diff = sorted(f"{part}.{k}" for part in ours for k in ours[part]
-                          if (theirs.get(part) or {}).get(k) != ours[part][k])
+                          if theirs[part].get(k) != ours[part][k])
             raise UsageError(f"checkpoint {source} was trained with other settings "
                              f"({', '.join(diff) or 'unknown'}); resume with the same flags")
         try:
@@ -377,7 +383,7 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
 
     out = Path(out)
     last = out / "checkpoints" / "last.pt"
-    if last.exists() and not resume:
+    if (last.exists() or (out / "policy.pt").exists()) and not resume:
         raise UsageError(f"{out} already holds a training run; pass --resume to continue it, "
                          "or choose another --out")
     if resume and not last.exists():
@@ -407,7 +413,8 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
                                                                  "log": row}))
             checkpoint.save(out / "policy.pt", trainer.policy({"epoch": trainer.epoch,
                                                                "log": row}))
-            checkpoint.save(last, trainer.state())
+            if trainer.epoch % cfg.checkpoint_every == 0 or trainer.epoch >= cfg.epochs:
+                checkpoint.save(last, trainer.state())
             atomic_write_text(out / "train.csv", history_csv(cfg.method, trainer.history))
             if not progress:
                 print(f"epoch {trainer.epoch}/{cfg.epochs}: C={row['sim/collisions_per_h']:.1f}"
@@ -426,7 +433,7 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
 def _forget(out: Path, fresh: bool, last: Path) -> None:
     """A training stopped before its first epoch was saved leaves no folder behind (a folder
     that was there before, or one with a saved epoch, stays)."""
-    if fresh and not last.exists():
+    if fresh and not last.exists() and not (out / "policy.pt").exists():
         shutil.rmtree(out, ignore_errors=True)
 
 
