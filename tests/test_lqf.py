@@ -28,11 +28,12 @@ def _snap(t, movement, dist, speed):
 
 
 def test_queue_counts_only_slow_vehicles_in_range_before_the_line():
-    phase_of = np.array([0, 0, 1, 1])
+    serves = np.array([[1, 1, 0, 0], [0, 0, 1, 1], [1, 0, 1, 0]], dtype=bool)
     snap = _snap(0.0, [0, 0, 2, 2, 3, 1], [10, 50, 20, 150, -5, 30], [0, 0.5, 1, 0, 0, 9])
     # movement 0 at 10 m and 50 m, slow: 2 for phase 0; movement 1 at 9 m/s is moving;
-    # movement 2 at 150 m is out of range; movement 3 is past its line
-    assert list(queue_lengths(snap, phase_of, 2, LQFConfig())) == [2, 1]
+    # movement 2 at 150 m is out of range; movement 3 is past its line; phase 2 serves the
+    # movements 0 and 2 (a movement may be green in several phases of a net's program)
+    assert list(queue_lengths(snap, serves, LQFConfig())) == [2, 1, 3]
 
 
 @pytest.mark.sumo

@@ -57,3 +57,45 @@ def test_every_rule_based_method_runs_on_nets_with_netconvert_defaults(
     summary = summarize(run_scenario(sc, make_controller(method), run), run.warmup,
                         run.end_time)
     assert summary.vehicles_measured > 50 and not summary.deadlocked, summary
+
+
+def test_a_nets_own_traffic_light_is_the_signal_plan(tmp_path):
+    """On a traffic_light net, fixed-time runs the net's program (phases and durations) and
+    LQF chooses among its green phases; on a net without one, `phase_plan=net` is refused."""
+    from harl_aim.errors import UsageError
+    from harl_aim.scenario.netfile import read_net
+    from harl_aim.sim.simulation import Simulation
+
+    net = own_net("traffic-light", tmp_path / "net")
+    program = read_net(net).program
+    assert len(program) >= 2 and all(d > 0 for d, _ in program)
+    sc = build_scenario(ScenarioConfig(flow=450.0, hv_share=0.5), tmp_path / "sc",
+                        end_time=200.0, seed=1, net_file=net)
+    assert sc.signal_program == program
+    fixed, lqf = make_controller("fixed-time"), make_controller("lqf")
+    sent, served = [], set()
+    with Simulation(sc, signalized=True) as sim:
+        fixed.reset(sc, sim.signal_links)
+        lqf.reset(sc, sim.signal_links)
+        for _ in range(1500):  # 150 s: more than a cycle of the program
+            snap = sim.step()
+            cmd = fixed.act(snap)
+            if cmd.signal:
+                sim.set_signal(cmd.signal)
+                sent.append((round(snap.time, 1), cmd.signal))
+            served |= {lqf.act(snap).signal} - {None}
+    # each of the program's phases in its turn, for its own duration
+    starts = [0.0]
+    for d, _ in program:
+        starts.append(starts[-1] + d)
+    cycle = starts[-1]
+    expected = [(round(max(t0 + k * cycle, 0.1), 1), state) for k in range(3)
+                for t0, (_, state) in zip(starts, program) if t0 + k * cycle <= 150.0]
+    assert sent == expected
+    greens = [state for _, state in program if "y" not in state]
+    assert [g for g, _, _ in lqf.states] == greens and greens[0] in served
+    generated = build_scenario(ScenarioConfig(flow=450.0), tmp_path / "gen", end_time=10.0,
+                               seed=1)
+    with pytest.raises(UsageError, match="phase plan 'net' needs a net"):
+        make_controller("fixed-time", settings={"fixed_time": {"phase_plan": "net"}}).reset(
+            generated, None)

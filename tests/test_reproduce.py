@@ -59,3 +59,35 @@ def test_sweep_over_hv_shares(tmp_path):
     for h in ("0.2", "0.8"):
         assert (out / "sweep" / f"hv{h}" / "flow450.md").is_file()
         assert f"HV share {h}:" in res.stdout
+
+
+def test_reproduce_on_a_users_net_and_demand(tmp_path):
+    """On a user's net the learned methods without a policy for it are left out, said in one
+    line; the tables are ours alone (the paper's figures are for its junction), and the
+    traced run and the titles name the net and the demand."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from conftest import own_net
+
+    net = own_net("t-junction", tmp_path)
+    demand = tmp_path / "d.csv"
+    demand.write_text("from,to,flow\nW2C,C2E,500\nE2C,C2W,400\nS2C,C2E,200\n")
+    out = tmp_path / "rp"
+    res = harl_aim("reproduce", "--net", str(net), "--demand", str(demand), "--hv-shares",
+                   "0.5", "--out", str(out), *[a for a in TINY if a not in ("--flows", "450")])
+    assert res.returncode == 0, res.stderr
+    assert f"left out on {net}: sac, harl, harl-shield" in res.stdout
+    table = (out / "hv0.5" / "tables" / "demand.md").read_text()
+    rows = [line.split("|")[1].strip() for line in table.splitlines() if line.startswith("| ")]
+    assert rows[1:] == ["fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "reservation",
+                        "sumo-priority"]
+    assert not list((out / "hv0.5" / "tables").glob("paper_*"))
+    page = (out / "results.md").read_text()
+    assert "on net t-junction.net.xml, demand d.csv" in page and "none stand beside" in page
+    assert sorted(p.name for p in (out / "plots").glob("*.png")) == [
+        "bars-hv0.5.png", "conflicts-reservation-hv0.5-demand.png",
+        "time-space-reservation-hv0.5-demand.png"]
+    config = (out / "hv0.5" / "trace" / "reservation" / "config.json").read_text()
+    assert "d.csv (sha256" in config
+    bad = harl_aim("reproduce", "--demand", str(demand), "--flows", "450", "--out",
+                   str(tmp_path / "bad"))
+    assert bad.returncode == 2 and "--flows and --demand both set" in bad.stderr

@@ -27,6 +27,8 @@ SWEEP_FLOW = 900.0
 """The flow of `sweep` without --flow (or --demand) [veh/lane/h]: the paper's medium one."""
 DEFAULT_FLOWS = ",".join(f"{flow:g}" for flow in FLOW_LEVELS.values())
 """The paper's three demand levels [veh/lane/h]."""
+TRAIN_FLOW = 900.0
+"""The flow `reproduce --train` trains at by default [veh/lane/h]: the paper's medium one."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -91,7 +93,7 @@ def _add_demand(parser: argparse.ArgumentParser) -> None:
 
 
 def _check_demand_flags(ns: argparse.Namespace) -> None:
-    if flags := _given_flags(ns, ("flow", "flows", "turn_share", "mix_flows")):
+    if flags := _given_flags(ns, ("flow", "flows", "turn_share", "mix_flows", "train_flow")):
         raise UsageError(f"{flags} and --demand both set the arrivals; the demand file gives "
                          "each turn's flow (use --hv-share for the rows without hv_share)")
 
@@ -226,10 +228,11 @@ def _parser() -> argparse.ArgumentParser:
     mode.add_argument("--train", action="store_true", help="train harl and sac first "
                       "(OUT/train/METHOD, resumable), then evaluate those policies "
                       + flag_spec("", "on/off", "off"))
-    _add_grid_flags(rp, methods=None, flows=True, shares="0.8,0.2", net=False)
-    rp.add_argument("--train-flow", type=float, default=900.0,
+    _add_grid_flags(rp, methods=None, flows=True, shares="0.8,0.2")
+    _add_demand(rp)
+    rp.add_argument("--train-flow", type=float,
                     help="flow the policies are trained at with --train "
-                    + flag_spec("veh/lane/h", "(0, 3600]", 900))
+                    + flag_spec("veh/lane/h", "(0, 3600]", f"{TRAIN_FLOW:g}"))
     add_arguments(rp, TrainConfig, ["epochs", "episode_length"])
     rp.epilog = "methods: " + ", ".join(REPRODUCED) + "; HV share 0.8 is the paper's literal " \
         "reading, 0.2 the other (a CAV share of 0.8)"
@@ -371,18 +374,29 @@ def _cmd_compare(ns: argparse.Namespace) -> int:
 def _cmd_reproduce(ns: argparse.Namespace) -> int:
     from harl_aim.control import learned_methods
     from harl_aim.experiments.grid import Interrupted
-    from harl_aim.experiments.reproduce import REPRODUCED, reproduce, train_policies
+    from harl_aim.experiments.reproduce import (
+        REPRODUCED,
+        reproduce,
+        train_policies,
+        without_shipped_policies,
+    )
 
     train_cfg = from_args(TrainConfig, ns)  # checked even when only --train uses it
-    flows = _list(ns.flows or DEFAULT_FLOWS, float, "--flows")
+    train_flow = TRAIN_FLOW if ns.train_flow is None else ns.train_flow
+    flows = (ScenarioConfig().flow,) if ns.demand else \
+        _list(ns.flows or DEFAULT_FLOWS, float, "--flows")
     shares = _list(ns.hv_shares, float, "--hv-shares")
 
     # with --train the learned methods join once trained: the rest of the grid is checked now,
     # before hours of training; without, the shipped policies must be there before anything runs
     methods = tuple(m for m in REPRODUCED if not (ns.train and m in learned_methods()))
+    if not 0 < train_flow <= 3600:
+        raise UsageError(f"--train-flow must be in (0, 3600] veh/lane/h (got {train_flow:g})")
     grid = _grid(ns, methods, flows, shares)
+    if not ns.train:
+        grid = without_shipped_policies(grid, _log)
     try:
-        policies = train_policies(grid, ns.out, train_cfg, ns.train_flow, _log) \
+        policies = train_policies(grid, ns.out, train_cfg, train_flow, _log) \
             if ns.train else None
         done = reproduce(grid, ns.out, _log, policies)
     except Interrupted as exc:

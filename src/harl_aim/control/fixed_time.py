@@ -1,12 +1,16 @@
 """`fixed-time`: a pre-timed signal with a 120 s cycle (the paper's), run round-robin.
 
-Two phase plans (docs/design.md says why the default is `two-phase`):
+Phase plans (docs/design.md says why `two-phase` is the generated junction's):
 - `two-phase`: opposite approaches green together; straight and right turns have priority,
   left turns are permissive (SUMO's 'g': they yield to the opposing straight traffic, waiting
   inside the junction so the straight traffic behind them in the shared lane can go on);
 - `split`: one approach at a time, all its movements protected; no two conflicting movements
-  are ever green together, at the price of a quarter of the cycle per approach.
-Every green ends with yellow, then all-red. Nets with other than 4 approaches use `split`.
+  are ever green together, at the price of a quarter of the cycle per approach;
+- `net`: the program of a user's traffic_light net, its phases and their durations as the
+  file gives them (`cycle`, `yellow` and `all_red` then do not apply);
+- `auto` (the default): `net` where the net brings a program of its own, else `two-phase`.
+In `two-phase` and `split` every green ends with yellow, then all-red, and nets with other than
+4 approaches use `split`.
 """
 
 from __future__ import annotations
@@ -16,12 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from harl_aim.config import FieldError, check_fields, param
+from harl_aim.errors import UsageError
 from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.netfile import NetFile
 from harl_aim.sim.snapshot import Snapshot
 
-PHASE_PLANS = ("two-phase", "split")
+PHASE_PLANS = ("auto", "two-phase", "split", "net")
 
 
 @dataclass(frozen=True)
@@ -29,13 +34,36 @@ class FixedTimeConfig:
     cycle: float = param(120.0, "cycle length, every phase once", "s", gt=0)
     yellow: float = param(3.0, "yellow after each green", "s", ge=0)
     all_red: float = param(2.0, "all-red clearance after each yellow", "s", ge=0)
-    phase_plan: str = param("two-phase", "phase plan", allowed=", ".join(PHASE_PLANS))
+    phase_plan: str = param("auto", "phase plan: auto (the net's own program if it has one, "
+                            "else two-phase), two-phase, split, or net (the net's own program)",
+                            allowed=", ".join(PHASE_PLANS))
 
     def __post_init__(self) -> None:
         check_fields(self)
         if self.phase_plan not in PHASE_PLANS:
             raise FieldError("phase_plan", f"must be one of {', '.join(PHASE_PLANS)} "
                              f"(got {self.phase_plan!r})")
+
+
+def resolve_plan(plan: str, scenario: Scenario) -> str:
+    """The phase plan a run uses: `auto` made concrete; `net` on a net without a program of
+    its own is refused in one line."""
+    if plan == "auto":
+        return "net" if scenario.signal_program else "two-phase"
+    if plan == "net" and not scenario.signal_program:
+        raise UsageError("phase plan 'net' needs a net whose junction is traffic_light with a "
+                         "program of its own (--net); this one has none")
+    return plan
+
+
+def program_greens(program: tuple[tuple[float, str], ...]) -> list[tuple[str, str, str]]:
+    """The green phases of a net's program (some link green, none yellow), each with its
+    yellow (every green link yellow) and all-red, as `phase_states` gives them."""
+    greens = [state for _, state in program if "y" not in state.lower()
+              and any(c in "Gg" for c in state)]
+    if not greens:
+        raise UsageError("the net's traffic light program has no green phase")
+    return [(g, "".join("y" if c in "Gg" else "r" for c in g), "r" * len(g)) for g in greens]
 
 
 def phase_states(net: NetFile, signal_links: np.ndarray, plan: str) -> list[tuple[str, str, str]]:
@@ -65,21 +93,26 @@ class FixedTime(Controller):
 
     def reset(self, scenario: Scenario, signal_links: np.ndarray | None) -> None:
         super().reset(scenario, signal_links)
-        self.states = phase_states(scenario.net, signal_links, self.config.phase_plan)
-        self.slot = self.config.cycle / len(self.states)
-        self.green = self.slot - self.config.yellow - self.config.all_red
-        if self.green <= 0:
-            raise ValueError(f"a {self.config.cycle} s cycle leaves no green for "
-                             f"{len(self.states)} phases")
+        cfg = self.config
+        if resolve_plan(cfg.phase_plan, scenario) == "net":
+            self.program = list(scenario.signal_program)
+        else:
+            states = phase_states(scenario.net, signal_links, cfg.phase_plan
+                                  if cfg.phase_plan != "auto" else "two-phase")
+            green = cfg.cycle / len(states) - cfg.yellow - cfg.all_red
+            if green <= 0:
+                raise ValueError(f"a {cfg.cycle} s cycle leaves no green for "
+                                 f"{len(states)} phases")
+            self.program = [(d, state) for phase in states
+                            for d, state in zip((green, cfg.yellow, cfg.all_red), phase)]
+        """The plan as (duration [s], state) in cycle order."""
+        self._ends = np.cumsum([d for d, _ in self.program])
         self._last: str | None = None
 
     def state_at(self, t: float) -> str:
-        in_cycle = t % self.config.cycle
-        phase = min(int(in_cycle // self.slot), len(self.states) - 1)
-        in_phase = in_cycle - phase * self.slot
-        color = 0 if in_phase < self.green else 1 if in_phase < self.green + self.config.yellow \
-            else 2
-        return self.states[phase][color]
+        """The signal state at time `t` [s]: the program's phase then, round-robin."""
+        k = int(np.searchsorted(self._ends, t % self._ends[-1], side="right"))
+        return self.program[min(k, len(self.program) - 1)][1]
 
     def act(self, snap: Snapshot) -> Command:
         state = self.state_at(snap.time)

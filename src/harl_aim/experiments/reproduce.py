@@ -61,14 +61,16 @@ def train_policies(grid: GridConfig, out: Path, train_cfg, train_flow: float,
     from harl_aim.rl.trainer import train, trained_policy
 
     policies: dict[float, dict[str, str]] = {}
+    arrivals = f"demand {grid.demand}" if grid.demand else f"{train_flow:g} veh/lane/h"
+    on = f" on {grid.net}" if grid.net else ""
     for h in grid.hv_shares:
         for method in sorted({policy_method(m) for m in learned_methods()}):
             folder = out / "train" / f"{method}-hv{h:g}"
-            log(f"training {method} at {train_flow:g} veh/lane/h, HV share {h:g} -> {folder}")
+            log(f"training {method}{on} at {arrivals}, HV share {h:g} -> {folder}")
             train(override(train_cfg, method=method),
-                  ScenarioConfig(flow=train_flow, hv_share=h), SACConfig(), folder,
+                  override(grid.scenario, flow=train_flow, hv_share=h), SACConfig(), folder,
                   resume=(folder / "checkpoints" / "last.pt").exists(),
-                  progress=grid.progress)
+                  progress=grid.progress, net_file=grid.net, demand_file=grid.demand)
             policies.setdefault(h, {})[method] = str(trained_policy(folder))
         # a controller driven by another method's policy (harl-shield by harl's) takes it too
         for m in learned_methods():
@@ -81,6 +83,7 @@ def reproduce(grid: GridConfig, out: Path, log: Log,
     """Run the grid (one sub-grid per HV share, with that share's trained `policies` if given:
     their methods join the grid's), then write the tables, the figures and results.md."""
     shares = grid.hv_shares
+    own = grid.net is not None or grid.demand is not None
     grids = {}
     for h in shares:
         trained = (policies or {}).get(h, {})
@@ -90,23 +93,30 @@ def reproduce(grid: GridConfig, out: Path, log: Log,
                                        checkpoints={**grid.checkpoints, **trained})
     specs = {h: g.specs(out) for h, g in grids.items()}
     rc = run_grid(grid, [s for h in shares for s in specs[h]], grid.outs(out), log)
-    page = ["# Reproduction of the paper's Tables 4-6", "",
+    where = scenario_words(grid)
+    page = ["# Reproduction of the paper's Tables 4-6" + (f" on {where}" if own else ""), "",
             f"`harl-aim reproduce {'--train' if policies else '--pretrained'}`: "
-            f"{len(grids[shares[0]].methods)} methods x {len(grid.flows)} flows x "
+            f"{len(grids[shares[0]].methods)} methods x "
+            f"{'one demand file' if grid.demand else f'{len(grid.flows)} flows'} x "
             f"{grid.seeds} seeds, "
             f"{grid.run.duration:g} s measured after {grid.run.warmup:g} s warm-up, for each "
             f"HV share in {', '.join(f'{h:g}' for h in shares)}.", ""]
+    if own:
+        page += ["The paper's figures are for its own junction and Poisson demand, so none "
+                 "stand beside these.", ""]
     tables, plots = [], []
     for h, share_out in zip(shares, grid.outs(out)):
         results = collect(complete_runs(specs[h]))
-        write_tables(share_out / "tables", results, grid.seeds)
+        ours = write_tables(share_out / "tables", results, grid.seeds, grid.demand)
         page.append(f"## HV share {h:g}\n")
-        for path in write_paper_tables(share_out / "tables", results, grid.seeds, h):
+        for path in ours if own else write_paper_tables(share_out / "tables", results,
+                                                        grid.seeds, h):
             tables.append(path)
             page.append(path.read_text())
+        marks = "" if own else "; black marks: the paper's Tables 4-6"
         bars = plot_bars(results, out / "plots" / f"bars-hv{h:g}.png",
-                         f"HV share {h:g}, {over_seeds(grid.seeds)}; black marks: the "
-                         "paper's Tables 4-6", paper=paper_metrics())
+                         f"{where}, HV share {h:g}, {over_seeds(grid.seeds)}{marks}",
+                         paper=None if own else paper_metrics())
         plots.append(bars)
         page.append(f"![C, t_cross and F per method and flow](plots/{bars.name})\n")
         for path in trace_plots(grids[h], out, share_out):
@@ -114,7 +124,7 @@ def reproduce(grid: GridConfig, out: Path, log: Log,
             page.append(f"![{path.stem}](plots/{path.name})\n")
     # training curves: of the runs just trained, or the logs shipped beside the policies
     runs = [Path(p).parent for by in (policies or {}).values() for p in by.values()] or \
-        [p.parent for m in learned_methods() if m == policy_method(m)
+        [p.parent for m in learned_methods() if m == policy_method(m) and m in grid.methods
          and (p := shipped_policy(m)).is_file()
          and (p.parent / "train.csv").is_file()]
     if runs:
@@ -125,26 +135,48 @@ def reproduce(grid: GridConfig, out: Path, log: Log,
     return Reproduction(rc, tables, plots, out / "results.md")
 
 
+def scenario_words(grid: GridConfig) -> str:
+    """The junction and the demand of a grid, in a few words for titles."""
+    net = f"net {grid.net.name}" if grid.net else "the paper's junction"
+    return f"{net}, demand {grid.demand.name}" if grid.demand else net
+
+
+def without_shipped_policies(grid: GridConfig, log: Log) -> GridConfig:
+    """A grid on a user's net leaves out the learned methods that would run a shipped policy:
+    those know the default net's layout only."""
+    if grid.net is None:
+        return grid
+    left = [m for m in grid.methods if m in learned_methods()
+            and policy_method(m) not in grid.checkpoints and m not in grid.checkpoints]
+    if left:
+        log(f"left out on {grid.net}: {', '.join(left)} (the shipped policies know the default "
+            "net only; --train trains them on yours, --checkpoint METHOD=PATH gives yours)")
+    return dataclasses.replace(grid, methods=tuple(m for m in grid.methods if m not in left))
+
+
 def trace_plots(grid: GridConfig, out: Path, share_out: Path) -> list[Path]:
     """One traced run per TRACED method at the grid's middle flow, seed 1, and its two
     figures, drawn from the run's saved trace, net and vehicle settings."""
     (h,) = grid.hv_shares
     flow = sorted(grid.flows)[len(grid.flows) // 2]
     figures = []
-    for method in TRACED:
+    for method in (m for m in TRACED if m in grid.methods):
         folder = share_out / "trace" / method
         run = override(grid.run, method=method, seed=1, duration=TRACE_WINDOW_S)
         scenario_cfg = override(grid.scenario, flow=flow, hv_share=h)
         spec = runner.RunSpec(method, flow, 1, run, scenario_cfg, folder,
-                              grid.checkpoints.get(method), grid.settings)
+                              grid.checkpoints.get(method), grid.settings, grid.net,
+                              grid.demand)
         if not (runner.is_complete(spec) and (folder / "trace.csv").is_file()):
             evaluate(run, scenario_cfg, folder, checkpoint=spec.checkpoint,
-                     settings=grid.settings, trace=Trace(run.warmup, run.end_time), force=True)
+                     settings=grid.settings, trace=Trace(run.warmup, run.end_time), force=True,
+                     net_file=grid.net, demand_file=grid.demand)
         net = read_net(folder / "scenario" / "intersection.net.xml")
         vehicle_length = json.loads((folder / "config.json").read_text())["vehicles"]["length"]
         trace = read_trace(folder / "trace.csv")
-        label = f"{method}, {flow:g} veh/lane/h, HV share {h:g}, seed 1"
-        stem = f"{method}-hv{h:g}-flow{flow:g}"
+        arrivals = f"demand {grid.demand.name}" if grid.demand else f"{flow:g} veh/lane/h"
+        label = f"{method}, {arrivals}, HV share {h:g}, seed 1"
+        stem = f"{method}-hv{h:g}-{'demand' if grid.demand else f'flow{flow:g}'}"
         figures.append(plot_time_space(trace, net, out / "plots" / f"time-space-{stem}.png",
                                        f"time-space diagram, one approach: {label}"))
         figures.append(plot_conflict_occupancy(

@@ -36,6 +36,9 @@ class Scenario:
     """The same run over the net with a traffic light, for signal controllers."""
     step_length: float
     end_time: float
+    signal_program: tuple[tuple[float, str], ...] = ()
+    """A user's traffic_light net's own program (its phases: duration [s], state by link
+    index), which the signal controllers run; () for the others."""
 
     def layout_signature(self) -> str:
         """A digest of the junction as a learned policy sees it: each movement's turn and path
@@ -98,4 +101,5 @@ def build_scenario(cfg: ScenarioConfig, folder: Path, *, end_time: float, seed: 
     write_sumocfg(sumocfg, net_path, routes, options)
     write_sumocfg(sumocfg_tls, tls_path, routes, options)
     return Scenario(cfg, vehicles, net, net_tls, compute_conflict_points(net), demand, folder,
-                    sumocfg, sumocfg_tls, step_length, end_time)
+                    sumocfg, sumocfg_tls, step_length, end_time,
+                    net_tls.program if own_light is not None else ())

@@ -71,6 +71,9 @@ class NetFile:
     (its <request> response bits; all False on a junction that lists none)."""
     junction_type: str = "priority"
     """SUMO's type of the intersection (priority, traffic_light, right_before_left, ...)."""
+    program: tuple[tuple[float, str], ...] = ()
+    """The phases (duration [s], state by link index) of the intersection's traffic light
+    program as the file gives it (its first <tlLogic>); () without a light."""
 
     @property
     def path_lengths(self) -> np.ndarray:
@@ -188,7 +191,31 @@ def read_net(path: str | Path) -> NetFile:
                                 "internal_lanes", "path_length")))
                  for i, m in enumerate(movements)]
     return NetFile(path, junction.get("id"), center, lanes, incoming, tuple(movements),
-                   _yields(junction, movements), junction.get("type"))
+                   _yields(junction, movements), junction.get("type"),
+                   _program(root, conns, movements, path))
+
+
+def _program(root: ET.Element, conns: list[ET.Element], movements: list[Movement],
+             path: Path) -> tuple[tuple[float, str], ...]:
+    """The phases of the light that controls the movements' connections, if any."""
+    from_lanes = {m.from_lane for m in movements}
+    lights = {c.get("tl") for c in conns if c.get("tl")
+              and f"{c.get('from')}_{c.get('fromLane')}" in from_lanes}
+    if not lights:
+        return ()
+    logic = next((t for t in root.iter("tlLogic") if t.get("id") in lights), None)
+    if logic is None:
+        raise UsageError(f"net file {path}: traffic light {', '.join(sorted(lights))} has no "
+                         "<tlLogic> program")
+    try:
+        phases = tuple((float(ph.get("duration")), ph.get("state")) for ph in logic.iter("phase"))
+    except (TypeError, ValueError):
+        raise UsageError(f"net file {path}: a phase of traffic light {logic.get('id')} has no "
+                         "numeric duration") from None
+    if not phases or any(d <= 0 or not state for d, state in phases):
+        raise UsageError(f"net file {path}: traffic light {logic.get('id')} needs phases with "
+                         "a duration > 0 and a state")
+    return phases
 
 
 def _yields(junction: ET.Element, movements: list[Movement]) -> np.ndarray:
