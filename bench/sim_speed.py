@@ -58,11 +58,7 @@ def native_fixed_time_program(libsumo, scenario: Scenario) -> None:
                       for link in libsumo.trafficlight.getControlledLinks(tls)])
     plan = FixedTime()
     plan.reset(scenario, links)
-    cfg = plan.config
-    phases = [libsumo.trafficlight.Phase(duration, state)
-              for green, yellow, red in plan.states
-              for duration, state in ((plan.green, green), (cfg.yellow, yellow),
-                                      (cfg.all_red, red))]
+    phases = [libsumo.trafficlight.Phase(duration, state) for duration, state in plan.program]
     libsumo.trafficlight.setProgramLogic(tls, libsumo.trafficlight.Logic("bench", 0, 0, phases))
     libsumo.trafficlight.setProgram(tls, "bench")
 

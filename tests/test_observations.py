@@ -72,3 +72,34 @@ def test_one_ego_alone_equals_its_row_in_the_batch_and_ranges(tmp_path):
     ego_feats = builder.features(snap, table.in_conflict)[egos]
     assert not np.any(np.all(own[:, :, :5] == ego_feats[:, None, :5], axis=2)
                       & (np.abs(own).sum(axis=2) > 0))
+
+
+def test_the_local_view_is_the_same_on_every_junction_and_sees_the_nearest_first(tmp_path):
+    from harl_aim.rl.observations import ObservationConfig
+    from harl_aim.rl.process import DecisionConfig, learned_method
+
+    cfg = ObservationConfig(layout="local", neighbours=12)
+    dims = {}
+    for net in ("default", "t-junction"):
+        net_file = None if net == "default" else t_junction(tmp_path / "net")
+        sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path / net,
+                            end_time=60.0, seed=3, net_file=net_file)
+        dims[net] = learned_method("harl")(sc, DecisionConfig(observation=cfg)).obs_dims()
+        snap = _snapshot(sc)
+        _, table, egos = _observe(sc, snap)
+        obs = ObservationBuilder(sc, cfg).observe(snap, table, egos)
+        e = len(egos)
+        assert obs.x.shape == (e, 7) and obs.G.shape == (e, 12, 10) and e > 3
+        present = obs.G[..., 0] > 0
+        assert present.any()
+        # nearest first: the offsets' norm grows along G, and absent rows are all zero
+        reach = np.hypot(obs.G[..., 1], obs.G[..., 2])
+        assert np.all(present[:, :-1] | ~present[:, 1:])  # the present rows come first
+        assert np.all((np.diff(reach, axis=1) >= -1e-6) | ~present[:, 1:])
+        assert not obs.G[~present].any()
+        assert np.all(np.abs(obs.G) <= 1) and np.all(np.abs(obs.x) <= 1)
+        # the first neighbour of ego 0 is the vehicle nearest to it
+        d = np.hypot(*(snap.xy - snap.xy[egos[0]]).T)
+        d[egos[0]] = np.inf
+        assert np.isclose(reach[0, 0] * cfg.neighbour_range, d.min(), atol=1e-3)
+    assert dims["default"] == dims["t-junction"]

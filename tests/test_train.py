@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -323,3 +324,40 @@ def test_ctrl_c_during_train_is_one_line_130_and_keeps_the_saved_epochs(tmp_path
     assert code == 130 and err.strip().splitlines()[-1] == "harl-aim: interrupted", err
     assert {name: (out / name).read_bytes() for name in saved} == saved
     assert not list(out.rglob("*.tmp"))
+
+
+@pytest.mark.sumo
+def test_one_local_policy_trains_on_two_nets_and_runs_on_a_third(tmp_path):
+    """--observation local with --mix-nets: the episodes alternate between the nets, and the
+    policy runs on a net it never saw; the flat view refuses a mix in one line."""
+    import csv
+
+    from harl_aim.scenario.examples import five_arms, t_junction
+
+    t_net, five = t_junction(tmp_path / "t"), five_arms(tmp_path / "five")
+    out = tmp_path / "run"
+    res = _train(out, "--epochs", "2", "--observation", "local", "--mix-nets",
+                 f"default,{t_net}", timeout=600)
+    assert res.returncode == 0, res.stderr
+    with open(out / "train.csv") as f:
+        assert len(list(csv.DictReader(f))) == 2
+    ev = subprocess.run([sys.executable, "-m", "harl_aim.cli", "evaluate", "--method", "harl",
+                         "--checkpoint", str(out / "policy.pt"), "--net", str(five),
+                         "--duration", "20", "--warmup", "10", "--out", str(tmp_path / "ev")],
+                        capture_output=True, text=True, timeout=120)
+    assert ev.returncode == 0, ev.stderr
+    flat = _train(tmp_path / "flat", "--epochs", "1", "--mix-nets", f"default,{t_net}",
+                  timeout=60)
+    assert flat.returncode == 2 and "several nets need --observation local" in flat.stderr
+    both = _train(tmp_path / "both", "--epochs", "1", "--observation", "local", "--mix-nets",
+                  f"default,{t_net}", "--net", str(t_net), timeout=60)
+    assert both.returncode == 2 and "--mix-nets and --net do not go together" in both.stderr
+    assert not (tmp_path / "flat").exists() and not (tmp_path / "both").exists()
+
+
+def test_a_mix_of_nets_gives_each_flow_every_net_in_turn():
+    cfg = TrainConfig(mix_flows="450,900", mix_nets="default,a.net.xml", observation="local")
+    base = ScenarioConfig()
+    order = [(cfg.episode_net(k, None), cfg.episode_scenario(base, k).flow) for k in range(1, 6)]
+    assert order == [(None, 450.0), (Path("a.net.xml"), 450.0), (None, 900.0),
+                     (Path("a.net.xml"), 900.0), (None, 450.0)]

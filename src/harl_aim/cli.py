@@ -449,6 +449,16 @@ def _cmd_train(ns: argparse.Namespace) -> None:
     cfg = from_args(TrainConfig, ns)
     if not 0 <= ns.workers <= 256:
         raise UsageError(f"--workers must be in [0, 256] (got {ns.workers})")
+    if cfg.nets:
+        if flags := _given_flags(ns, ("net", "demand", "address")):
+            raise UsageError(f"--mix-nets and {flags} do not go together: the mix names every "
+                             "net (default: the generated one), demands are per net, and the "
+                             "workers read the nets from this machine's disk")
+        from harl_aim.scenario.netfile import read_net
+
+        for net in cfg.nets:
+            if net is not None:
+                read_net(net)  # a bad file is one line before any training
     if ns.address:
         if not ns.workers:
             raise UsageError("--address needs --workers N (N >= 1): the workers run there")

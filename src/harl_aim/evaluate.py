@@ -22,6 +22,7 @@ from harl_aim.metrics.trace import Trace
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
 from harl_aim.scenario.config import VehicleSpec
 from harl_aim.scenario.demand import read_demand_file
+from harl_aim.sim.snapshot import Snapshot
 from harl_aim.sim.simulation import Simulation
 from harl_aim.sim.snapshot import Snapshot
 
@@ -61,10 +62,11 @@ def demand_identity(demand_file: Path | None) -> str:
 
 def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
                  gui: bool = False, backend: str | None = None, read_fuel_everywhere: bool = False,
-                 extra_options: dict[str, str] | None = None, trace: Trace | None = None
-                 ) -> Recorder:
+                 extra_options: dict[str, str] | None = None, trace: Trace | None = None,
+                 watch: Callable[[Snapshot], None] | None = None) -> Recorder:
     """Simulate `scenario` to its end under `controller`; returns the per-vehicle records.
-    A `trace` also keeps every vehicle's trajectory over its window."""
+    A `trace` also keeps every vehicle's trajectory over its window; `watch` sees every
+    step's snapshot (benchmarks sample the process there)."""
     rec = Recorder(len(scenario.demand), scenario.net.path_lengths, run.step_length,
                    run.window_start, run.deadlock_after)
     sim = Simulation(scenario, signalized=controller.signalized, gui=gui, backend=backend,
@@ -77,6 +79,8 @@ def run_scenario(scenario: Scenario, controller: Controller, run: RunConfig, *,
             snap = control_step(sim, controller, rec)
             if trace is not None:
                 trace.update(snap)
+            if watch is not None:
+                watch(snap)
     rec.set_time_loss(sim.trip_time_loss())
     return rec
 

@@ -138,7 +138,8 @@ class Policy:
                              f"{self.step_length:g} s; this run has {scenario.step_length:g} s "
                              f"(use --step-length {self.step_length:g})")
         ours = layout_of(scenario)
-        if ours["signature"] != self.layout.get("signature"):
+        local = self.decision.observation.layout == "local"  # the same inputs on any junction
+        if not local and ours["signature"] != self.layout.get("signature"):
             raise UsageError(
                 f"policy {self.source} was trained on another junction layout "
                 f"({self.layout.get('movements')} movements, {self.layout.get('conflict_points')}"

@@ -24,6 +24,7 @@ from harl_aim.metrics import Recorder, summarize
 from harl_aim.reservation import ReservationConfig
 from harl_aim.rl.config import TrainConfig
 from harl_aim.rl.process import DecisionConfig, DecisionProcess, Outcome, RoleBatch, learned_method
+from harl_aim.rl.observations import ObservationConfig
 from harl_aim.rl.rollout import Rollout
 from harl_aim.rl.sac import GroupActor
 from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
@@ -109,6 +110,7 @@ class Collector:
         self.process_class = learned_method(cfg.method)
         self.agents = self.process_class.agents
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
+                                       observation=ObservationConfig(layout=cfg.observation),
                                        reservation=ReservationConfig(arrival=cfg.arrival))
         self.scenario: Scenario | None = None
         self.episode = 0
@@ -124,7 +126,8 @@ class Collector:
             end = self.cfg.warmup + self.cfg.episode_length
             self.scenario = build_scenario(self.cfg.episode_scenario(self.scenario_cfg, episode),
                                            self.folder / "scenario",
-                                           end_time=end + 1.0, net_file=self.net_file,
+                                           end_time=end + 1.0,
+                                           net_file=self.cfg.episode_net(episode, self.net_file),
                                            demand_file=self.demand_file,
                                            seed=self.cfg.seed * 1000 + episode)
             self.episode = episode

@@ -4,9 +4,11 @@ their flags without importing the learning code."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from harl_aim.config import FieldError, check_fields, param
 from harl_aim.reservation import ReservationConfig
+from harl_aim.rl.observations import ObservationConfig
 from harl_aim.rl.process import learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
 
@@ -75,6 +77,13 @@ class TrainConfig:
                          "conflict point: from d/v on (speed, the paper) or from the earliest "
                          "time it can get there (window; docs/design.md, 'Arrival windows')",
                          allowed="speed, window")
+    observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
+                             "the junction it was trained on) or local (the ego and its nearest "
+                             "vehicles: one policy for any junction; docs/design.md, "
+                             "'Observations')", allowed="flat, local")
+    mix_nets: str = param("", "comma-separated nets to train over, one per episode in turn "
+                          "(default: the generated junction; needs --observation local); none: "
+                          "--net alone", allowed="paths of .net.xml files, or default")
     checkpoint_every: int = param(1, "epochs between two saves of checkpoints/last.pt, the "
                                   "state --resume needs (it holds the replay memories, GBs); "
                                   "the last epoch is always saved", "epochs", ge=1, le=100_000)
@@ -85,6 +94,10 @@ class TrainConfig:
     def __post_init__(self) -> None:
         check_fields(self)
         ReservationConfig(arrival=self.arrival)  # an unknown name is one line
+        ObservationConfig(layout=self.observation)
+        if len(set(self.nets)) > 1 and self.observation != "local":
+            raise FieldError("mix_nets", "several nets need --observation local: the flat "
+                             "view has one input per connection of a single junction")
         learned_method(self.method)  # an unknown name is one line naming the known ones
         reward_scheme(self.rewards)
         for name, (low, high) in (("mix_flows", (0.0, 3600.0)), ("mix_hv_shares", (0.0, 1.0))):
@@ -100,12 +113,24 @@ class TrainConfig:
         return max(1, len(mix_values(self.mix_flows, "mix_flows"))) * \
             max(1, len(mix_values(self.mix_hv_shares, "mix_hv_shares")))
 
+    @property
+    def nets(self) -> tuple[Path | None, ...]:
+        """The nets of `mix_nets` (None: the generated junction); () without a mix."""
+        return tuple(None if x.strip() == "default" else Path(x.strip())
+                     for x in self.mix_nets.split(",") if x.strip())
+
+    def episode_net(self, episode: int, net: Path | None) -> Path | None:
+        """The net of episode `episode` (from 1): the mix's nets in turn, else `net`."""
+        nets = self.nets
+        return nets[(episode - 1) % len(nets)] if nets else net
+
     def episode_scenario(self, base: ScenarioConfig, episode: int) -> ScenarioConfig:
-        """The scenario of episode `episode` (from 1): the flows in turn, and after each round
-        of them the next HV share."""
+        """The scenario of episode `episode` (from 1): with several nets each flow and HV share
+        on every net in turn, the flows in turn, and after each round of them the next HV
+        share."""
         flows = mix_values(self.mix_flows, "mix_flows") or (base.flow,)
         shares = mix_values(self.mix_hv_shares, "mix_hv_shares") or (base.hv_share,)
-        k = episode - 1
+        k = (episode - 1) // max(1, len(self.nets))
         return replace(base, flow=flows[k % len(flows)],
                        hv_share=shares[(k // len(flows)) % len(shares)])
 

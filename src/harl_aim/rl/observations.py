@@ -13,6 +13,16 @@ Vehicle features, all in [0, 1] or [-1, 1]: x and y relative to the junction cen
 heading in degrees over 360 ([0, 1)), is-left-turn (0/1), in-conflict (0/1). The upper actions
 a1, a3 are appended by the decision process (rl/process.py). The choices behind each are in
 docs/design.md ("Observations").
+
+`layout="local"` (beyond the paper) makes x and G independent of the junction's layout, so that
+one policy can be trained on several nets and run on a net it never saw:
+- x  (7,): the ego alone: speed, signed distance to its stop line over `position_scale`, left,
+  right, in-conflict, inside the junction, its path's length through the junction over 50 m;
+- G  (K, 10): the K = `neighbours` vehicles nearest the ego within `neighbour_range`, nearest
+  first, in the ego's frame: present, forward and right offsets over the range, speed,
+  relative heading (sin, cos), HV, movements conflict, in conflict with the ego in the table,
+  signed distance to their stop line over `position_scale`; zeros where there are fewer.
+R and R' are ego-centred already and stay as they are.
 """
 
 from __future__ import annotations
@@ -21,13 +31,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.config import check_fields, param
+from harl_aim.config import FieldError, check_fields, param
 from harl_aim.reservation.table import ReservationTable
 from harl_aim.scenario.build import Scenario
 from harl_aim.sim.snapshot import Snapshot
 
 N_FEATURES = 6
 N_NEAREST = 9
+LAYOUTS = ("flat", "local")
+N_EGO_LOCAL = 7
+N_NEIGHBOUR_LOCAL = 10
+JUNCTION_PATH_SCALE_M = 50.0
 #: Value of a grid cell holding a stopped vehicle: the paper's "speed of the occupant" would be
 #: 0, the same as an empty cell, and a vehicle standing in the junction must not be invisible.
 STOPPED_MARK = 0.05
@@ -41,9 +55,17 @@ class ObservationConfig:
                              "m", gt=0)
     position_scale: float = param(300.0, "x, y are divided by this distance from the centre",
                                   "m", gt=0)
+    layout: str = param("flat", "x and G: flat (per connection, the paper's) or local (the ego "
+                        "and its nearest vehicles, the same on every junction)",
+                        allowed=", ".join(LAYOUTS))
+    neighbours: int = param(12, "vehicles in G with layout local", "", ge=1, le=64)
+    neighbour_range: float = param(100.0, "radius of G with layout local", "m", gt=0)
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.layout not in LAYOUTS:
+            raise FieldError("layout", f"must be one of {', '.join(LAYOUTS)} "
+                             f"(got {self.layout!r})")
 
 
 @dataclass(frozen=True)
@@ -51,21 +73,14 @@ class Observations:
     """Arrays for the egos given, row e of each is ego e."""
 
     x: np.ndarray
-    """(E, N_c, 6)"""
+    """(E, N_c, 6); with layout local (E, 7)"""
     G: np.ndarray
-    """(E, N_c, 9, 6)"""
+    """(E, N_c, 9, 6); with layout local (E, K, 10)"""
     R: np.ndarray
     """(E, L_r, L_r, 3)"""
     R_fine: np.ndarray
     """(E, L_r, L_r, 3): the paper's R'."""
 
-    @classmethod
-    def empty(cls, n_connections: int, grid_size: int) -> Observations:
-        """No egos: the shapes alone (the length of every state vector follows from them)."""
-        side = grid_size
-        return cls(np.zeros((0, n_connections, N_FEATURES)),
-                   np.zeros((0, n_connections, N_NEAREST, N_FEATURES)),
-                   np.zeros((0, side, side, 3)), np.zeros((0, side, side, 3)))
 
     def subset(self, pick: np.ndarray) -> Observations:
         """The observations of the egos selected by `pick` (a mask or indices)."""
@@ -102,6 +117,17 @@ class ObservationBuilder:
         self.is_left = np.array([m.is_left for m in net.movements], dtype=float)
         self.path_length = net.path_lengths
         self.conflicting = scenario.conflicts.conflicting_movements()
+        self.is_right = np.array([m.direction in ("r", "R") for m in net.movements], dtype=float)
+
+    def empty(self) -> Observations:
+        """No egos: the shapes alone (the length of every state vector follows from them)."""
+        side, n_c, cfg = self.cfg.grid_size, self.n_connections, self.cfg
+        grid = np.zeros((0, side, side, 3))
+        if cfg.layout == "local":
+            return Observations(np.zeros((0, N_EGO_LOCAL)),
+                                np.zeros((0, cfg.neighbours, N_NEIGHBOUR_LOCAL)), grid, grid)
+        return Observations(np.zeros((0, n_c, N_FEATURES)),
+                            np.zeros((0, n_c, N_NEAREST, N_FEATURES)), grid, grid)
 
     def features(self, snap: Snapshot, in_conflict: np.ndarray) -> np.ndarray:
         """(N, 6) features of every vehicle of the snapshot."""
@@ -120,6 +146,10 @@ class ObservationBuilder:
         lc = table.in_conflict
         feats = self.features(snap, lc)
         m = snap.movement
+        if cfg.layout == "local":
+            x, G = self._local(snap, lc, egos)
+            R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
+            return Observations(x, G, R, R_fine)
 
         x = np.zeros((n_e, n_c, N_FEATURES), dtype=np.float32)
         x[np.arange(n_e), m[egos]] = feats[egos]
@@ -149,6 +179,49 @@ class ObservationBuilder:
 
         R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
         return Observations(x, G, R, R_fine)
+
+    def _local(self, snap: Snapshot, lc: np.ndarray,
+               egos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x and G of layout local (see the module's docstring)."""
+        cfg, m = self.cfg, snap.movement
+        me = m[egos]
+        d = snap.dist_to_stop[egos]
+        x = np.column_stack([
+            np.clip(snap.speed[egos] / self.max_speed, 0.0, 1.0),
+            np.clip(d / cfg.position_scale, -1.0, 1.0), self.is_left[me], self.is_right[me],
+            lc[egos], (d <= 0) & (d > -self.path_length[me]),
+            np.clip(self.path_length[me] / JUNCTION_PATH_SCALE_M, 0.0, 1.0)]).astype(np.float32)
+        k, n_e = cfg.neighbours, len(egos)
+        G = np.zeros((n_e, k, N_NEIGHBOUR_LOCAL), dtype=np.float32)
+        if n_e == 0 or len(m) < 2:
+            return x, G
+        offset = snap.xy[None, :, :] - snap.xy[egos][:, None, :]  # (E, N, 2)
+        dist = np.hypot(offset[..., 0], offset[..., 1])
+        dist[np.arange(n_e), egos] = np.inf  # not the ego itself
+        dist[dist > cfg.neighbour_range] = np.inf
+        take = min(k, len(m) - 1)
+        near = np.argpartition(dist, take - 1, axis=1)[:, :take]
+        near = np.take_along_axis(near, np.argsort(np.take_along_axis(dist, near, axis=1),
+                                                   axis=1, kind="stable"), axis=1)
+        present = np.isfinite(np.take_along_axis(dist, near, axis=1))
+        e_idx = np.repeat(np.arange(n_e), take)
+        v_idx = near.ravel()
+        heading = np.radians(snap.angle[egos[e_idx]])  # clockwise from north
+        dx, dy = offset[e_idx, v_idx, 0], offset[e_idx, v_idx, 1]
+        forward = dx * np.sin(heading) + dy * np.cos(heading)
+        right = dx * np.cos(heading) - dy * np.sin(heading)
+        relative = np.radians(snap.angle[v_idx] - snap.angle[egos[e_idx]])
+        conflicting = self.conflicting[m[egos[e_idx]], m[v_idx]]
+        rows = np.column_stack([
+            np.ones(len(v_idx)), np.clip(forward / cfg.neighbour_range, -1.0, 1.0),
+            np.clip(right / cfg.neighbour_range, -1.0, 1.0),
+            np.clip(snap.speed[v_idx] / self.max_speed, 0.0, 1.0), np.sin(relative),
+            np.cos(relative), snap.is_hv[v_idx], conflicting,
+            conflicting & lc[v_idx] & lc[egos[e_idx]],
+            np.clip(snap.dist_to_stop[v_idx] / cfg.position_scale, -1.0, 1.0)])
+        rows[~present.ravel()] = 0.0
+        G[:, :take] = rows.reshape(n_e, take, N_NEIGHBOUR_LOCAL)
+        return x, G
 
     def _nearest(self, snap: Snapshot, count: int) -> np.ndarray:
         """(N_c, count) snapshot rows of the vehicles nearest the junction per connection, -1

@@ -223,8 +223,7 @@ class DecisionProcess(ABC):
 
     def obs_dims(self) -> dict[int, int]:
         """Length of each agent's state vector on this scenario's junction."""
-        empty = Observations.empty(len(self.scenario.net.movements),
-                                   self.config.observation.grid_size)
+        empty = self._observer.empty()
         return {a: self._flat(empty, a, np.zeros(0)).shape[1] for a in self.agents}
 
     @abstractmethod

@@ -116,7 +116,9 @@ class Trainer:
 
         return {"train": train, "scenario": {**dataclasses.asdict(self.scenario_cfg),
                                              "net": digest(self.net_file),
-                                             "demand": digest(self.demand_file)},
+                                             "demand": digest(self.demand_file),
+                                             **({"nets": [digest(n) for n in self.cfg.nets]}
+                                                if self.cfg.nets else {})},
                 "sac": dataclasses.asdict(self.sac_cfg)}
 
     def updates(self) -> int:
