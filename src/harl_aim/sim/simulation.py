@@ -211,8 +211,12 @@ class Simulation:
         if len(departed):  # no previous odometer: ask SUMO for their insertion speed
             speed[n - len(departed):] = list(map(veh.getSpeed, ids_departed))
         self._odometer[index] = odometer
-        lane = self.lanes.lane_at(movement, dist)
-        xy, angle = self.lanes.position(movement, dist, self.scenario.vehicles.length)
+        lanes, length = self.lanes, self.scenario.vehicles.length
+
+        def geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            xy, angle = lanes.position(movement, dist, length)
+            return xy, angle, lanes.lane_at(movement, dist)
+
         fuel = np.full(n, np.nan)
         if self.fuel_from is None:
             fuel[:] = list(map(self._get_fuel, ids))
@@ -220,9 +224,9 @@ class Simulation:
             zone = (dist <= self.fuel_from) & (dist > -self.lanes.path_length[movement])
             read = np.flatnonzero(zone)
             fuel[read] = [self._get_fuel(ids[j]) for j in read.tolist()]
-        return Snapshot(
-            time=float(sim.getTime()), index=index, is_hv=self._is_hv[index], movement=movement,
-            xy=xy, speed=speed, angle=angle, lane=lane, dist_to_stop=dist, fuel_rate=fuel,
+        return Snapshot.with_geometry(
+            geometry, time=float(sim.getTime()), index=index, is_hv=self._is_hv[index],
+            movement=movement, speed=speed, dist_to_stop=dist, fuel_rate=fuel,
             departed=departed, arrived=np.array(arrived, dtype=np.int64),
             collisions=collisions, pending=self._pending(started))
 

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+GEOMETRY = ("xy", "angle", "lane")
+"""The fields a simulation's snapshot computes only when one of them is first read."""
 
 
 @dataclass(frozen=True)
@@ -56,3 +61,24 @@ class Snapshot:
 
     def __len__(self) -> int:
         return len(self.index)
+
+    @classmethod
+    def with_geometry(cls, geometry: Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray]],
+                      **fields: Any) -> Snapshot:
+        """A snapshot of `fields` whose xy, angle and lane `geometry()` gives when one of them
+        is first read: a controller that never reads them (the signals, `sumo-priority`) does
+        not pay for them."""
+        snap = object.__new__(cls)
+        for name, value in fields.items():
+            object.__setattr__(snap, name, value)
+        object.__setattr__(snap, "_geometry", geometry)
+        return snap
+
+    def __getattr__(self, name: str) -> Any:  # called only for attributes not set yet
+        geometry = self.__dict__.get("_geometry")
+        if name not in GEOMETRY or geometry is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        for key, value in zip(GEOMETRY, geometry()):
+            object.__setattr__(self, key, value)
+        object.__delattr__(self, "_geometry")  # frees what the computation held
+        return self.__dict__[name]
