@@ -22,7 +22,6 @@ from harl_aim.metrics.trace import Trace
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
 from harl_aim.scenario.config import VehicleSpec
 from harl_aim.scenario.demand import read_demand_file
-from harl_aim.sim.snapshot import Snapshot
 from harl_aim.sim.simulation import Simulation
 from harl_aim.sim.snapshot import Snapshot
 

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from harl_aim.config import FieldError, check_fields, param
-from harl_aim.errors import UsageError
 from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
+from harl_aim.errors import UsageError
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.netfile import NetFile
 from harl_aim.sim.snapshot import Snapshot

@@ -20,7 +20,6 @@ from harl_aim.control.fixed_time import phase_states, program_greens, resolve_pl
 from harl_aim.scenario.build import Scenario
 from harl_aim.sim.snapshot import Snapshot
 
-
 LQF_PLANS = ("auto", "two-phase", "net")
 
 

@@ -27,7 +27,6 @@ from harl_aim.report.plots import (
     plot_time_space,
     plot_training,
 )
-from harl_aim.scenario import ScenarioConfig
 from harl_aim.scenario.conflicts import compute_conflict_points
 from harl_aim.scenario.netfile import read_net
 

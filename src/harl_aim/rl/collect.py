@@ -23,8 +23,8 @@ import torch
 from harl_aim.metrics import Recorder, summarize
 from harl_aim.reservation import ReservationConfig
 from harl_aim.rl.config import TrainConfig
-from harl_aim.rl.process import DecisionConfig, DecisionProcess, Outcome, RoleBatch, learned_method
 from harl_aim.rl.observations import ObservationConfig
+from harl_aim.rl.process import DecisionConfig, DecisionProcess, Outcome, RoleBatch, learned_method
 from harl_aim.rl.rollout import Rollout
 from harl_aim.rl.sac import GroupActor
 from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario

@@ -81,7 +81,6 @@ class Observations:
     R_fine: np.ndarray
     """(E, L_r, L_r, 3): the paper's R'."""
 
-
     def subset(self, pick: np.ndarray) -> Observations:
         """The observations of the egos selected by `pick` (a mask or indices)."""
         return Observations(self.x[pick], self.G[pick], self.R[pick], self.R_fine[pick])
