@@ -34,7 +34,10 @@ def tables(root: Path) -> str:
     """Per sweep folder (a flow, maybe on a net) and HV share, its rows."""
     groups: dict[tuple[str, float], list[dict[str, str]]] = {}
     for path in sorted(root.glob("**/sweep/hv*/flow*.csv")):
-        where = str(path.parents[3].relative_to(root)) if path.parents[3] != root else "."
+        # the sweep's --out below root, without a flowF folder of its own (the grid scripts
+        # give each flow its sweep); "." for root itself
+        out = path.parents[2].relative_to(root)
+        where = str(out.parent if out.name.startswith("flow") else out)
         share = float(path.parent.name[2:])
         with path.open() as f:
             groups.setdefault((where, share), []).extend(csv.DictReader(f))
