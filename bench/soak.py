@@ -60,6 +60,7 @@ def soak(method: str, hours: float) -> dict:
                 libsumo.simulationStep()
                 if step % steps_per_hour == 0:
                     samples.append(rss_mib())
+                    report(method, samples)
             libsumo.close()
             return {"method": method, "rss": samples, "wall_s": time.perf_counter() - started}
         from harl_aim.control import make_controller
@@ -71,11 +72,17 @@ def soak(method: str, hours: float) -> dict:
         def watch(snap) -> None:
             if snap.time >= (len(samples) + 1) * HOUR_S - 1e-6:
                 samples.append(rss_mib())
+                report(method, samples)
 
         rec = run_scenario(scenario, make_controller(method), run, watch=watch)
     summary = summarize(rec, run.warmup, run.end_time)
     return {"method": method, "rss": samples, "wall_s": time.perf_counter() - started,
             "vehicles": summary.vehicles_measured, "collisions": summary.collisions}
+
+
+def report(method: str, samples: list[float]) -> None:
+    """One line per simulated hour as it ends, so that a run cut short still tells its part."""
+    print(f"  {method}, hour {len(samples)}: {samples[-1]:.0f} MiB", flush=True)
 
 
 def growth(samples: list[float]) -> float:
