@@ -8,7 +8,7 @@ from pathlib import Path
 
 from harl_aim.config import FieldError, check_fields, param
 from harl_aim.reservation import ReservationConfig
-from harl_aim.rl.observations import ObservationConfig
+from harl_aim.rl.observations import LAYOUTS
 from harl_aim.rl.process import learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
 
@@ -94,7 +94,9 @@ class TrainConfig:
     def __post_init__(self) -> None:
         check_fields(self)
         ReservationConfig(arrival=self.arrival)  # an unknown name is one line
-        ObservationConfig(layout=self.observation)
+        if self.observation not in LAYOUTS:
+            raise FieldError("observation", f"must be one of {', '.join(LAYOUTS)} "
+                             f"(got {self.observation!r})")
         if len(set(self.nets)) > 1 and self.observation != "local":
             raise FieldError("mix_nets", "several nets need --observation local: the flat "
                              "view has one input per connection of a single junction")
