@@ -19,14 +19,17 @@ _OPS = {"gt": (">", lambda v, b: v > b), "ge": (">=", lambda v, b: v >= b),
         "lt": ("<", lambda v, b: v < b), "le": ("<=", lambda v, b: v <= b)}
 
 
-def param(default: Any, help: str, unit: str = "", allowed: str = "", **bounds: float) -> Any:
+def param(default: Any, help: str, unit: str = "", allowed: str = "",
+          choices: tuple[str, ...] = (), **bounds: float) -> Any:
     """A config field: default, one-line help, unit, and bounds given as gt/ge/lt/le;
-    `allowed` says in words what a field without bounds takes (e.g. its choices)."""
+    `choices` are the only values a text field takes (`check_fields` enforces them);
+    `allowed` says in words what a field without bounds or choices takes."""
     unknown = set(bounds) - set(_OPS)
     if unknown:
         raise TypeError(f"unknown bound(s) {sorted(unknown)}")
-    return dataclasses.field(default=default, metadata={"help": help, "unit": unit,
-                                                        "allowed": allowed, **bounds})
+    return dataclasses.field(default=default, metadata={
+        "help": help, "unit": unit, "allowed": allowed or ", ".join(choices),
+        "choices": tuple(choices), **bounds})
 
 
 def flag_spec(unit: str, allowed: str, default: Any) -> str:
@@ -74,6 +77,9 @@ def check_fields(cfg: object) -> None:
         value = getattr(cfg, f.name)
         if isinstance(value, float) and not math.isfinite(value):
             raise FieldError(f.name, f"must be a finite number (got {value})")
+        choices = f.metadata.get("choices")
+        if choices and value not in choices:
+            raise FieldError(f.name, f"must be one of {', '.join(choices)} (got {value!r})")
         lo = next((k for k in ("ge", "gt") if k in f.metadata), None)
         hi = next((k for k in ("le", "lt") if k in f.metadata), None)
         for key, (sym, ok) in _OPS.items():

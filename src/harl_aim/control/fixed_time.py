@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.config import FieldError, check_fields, param
+from harl_aim.config import check_fields, param
 from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
 from harl_aim.errors import UsageError
 from harl_aim.scenario.build import Scenario
@@ -36,13 +36,10 @@ class FixedTimeConfig:
     all_red: float = param(2.0, "all-red clearance after each yellow", "s", ge=0)
     phase_plan: str = param("auto", "phase plan: auto (the net's own program if it has one, "
                             "else two-phase), two-phase, split, or net (the net's own program)",
-                            allowed=", ".join(PHASE_PLANS))
+                            choices=PHASE_PLANS)
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.phase_plan not in PHASE_PLANS:
-            raise FieldError("phase_plan", f"must be one of {', '.join(PHASE_PLANS)} "
-                             f"(got {self.phase_plan!r})")
 
 
 def resolve_plan(plan: str, scenario: Scenario) -> str:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.config import FieldError, check_fields, param
+from harl_aim.config import check_fields, param
 from harl_aim.control.base import NO_COMMAND, Command, Controller, register_controller
 from harl_aim.control.fixed_time import phase_states, program_greens, resolve_plan
 from harl_aim.scenario.build import Scenario
@@ -33,13 +33,10 @@ class LQFConfig:
     queue_speed: float = param(2.0, "a queued vehicle is slower than this", "m/s", gt=0)
     phase_plan: str = param("auto", "the phases to choose from: auto (the green phases of the "
                             "net's own program if it has one, else two-phase), two-phase, or net",
-                            allowed="auto, two-phase, net")
+                            choices=LQF_PLANS)
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.phase_plan not in LQF_PLANS:
-            raise FieldError("phase_plan", f"must be one of {', '.join(LQF_PLANS)} "
-                             f"(got {self.phase_plan!r})")
 
 
 def choose_phase(queues: np.ndarray, current: int) -> int:

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from harl_aim.config import FieldError, param
+from harl_aim.config import param
 from harl_aim.control.aim import AIMConfig, AIMController
 from harl_aim.control.base import Command, register_controller
 from harl_aim.control.learned import LearnedController
@@ -57,12 +57,7 @@ class ShieldConfig(AIMConfig):
                                   gt=0)
     hvs: str = param("lights", "how HVs cross: 'lights' (a virtual traffic light, as under "
                      "reservation) or 'right-of-way' (SUMO's priority rules, as under harl)",
-                     allowed="lights, right-of-way")
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.hvs not in HV_MODES:
-            raise FieldError("hvs", f"must be one of {', '.join(HV_MODES)} (got {self.hvs!r})")
+                     choices=HV_MODES)
 
 
 class ShieldCore(AIMController):

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.config import FieldError, check_fields, param
+from harl_aim.config import check_fields, param
 from harl_aim.scenario.config import VehicleSpec
 from harl_aim.scenario.conflicts import ConflictPoints
 
@@ -49,13 +49,10 @@ class ReservationConfig:
                                  "m/s", gt=0)
     arrival: str = param("speed", "when a vehicle's interval on a point starts: speed (d/v, "
                          "the paper) or window (the earliest time it can get there)",
-                         allowed="speed, window")
+                         choices=ARRIVALS)
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.arrival not in ARRIVALS:
-            raise FieldError("arrival", f"must be one of {', '.join(ARRIVALS)} "
-                             f"(got {self.arrival!r})")
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from harl_aim.config import FieldError, check_fields, param
-from harl_aim.reservation import ReservationConfig
+from harl_aim.reservation.table import ARRIVALS
 from harl_aim.rl.observations import LAYOUTS
 from harl_aim.rl.process import learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
@@ -32,13 +32,10 @@ class SACConfig:
                            "layers): float32, bfloat16 (weights, other layers and optimizer "
                            "stay float32), or auto (bfloat16 where the CPU has bfloat16 units: "
                            "AMX or AVX-512 BF16)",
-                           allowed="auto, float32, bfloat16")
+                           choices=PRECISIONS)
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.precision not in PRECISIONS:
-            raise FieldError("precision", f"must be one of {', '.join(PRECISIONS)} "
-                             f"(got {self.precision!r})")
 
 
 @dataclass(frozen=True)
@@ -76,11 +73,11 @@ class TrainConfig:
     arrival: str = param("speed", "where the expected reservation table puts a vehicle on a "
                          "conflict point: from d/v on (speed, the paper) or from the earliest "
                          "time it can get there (window; docs/design.md, 'Arrival windows')",
-                         allowed="speed, window")
+                         choices=ARRIVALS)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "
-                             "'Observations')", allowed="flat, local")
+                             "'Observations')", choices=LAYOUTS)
     mix_nets: str = param("", "comma-separated nets to train over, one per episode in turn "
                           "(default: the generated junction; needs --observation local); none: "
                           "--net alone", allowed="paths of .net.xml files, or default")
@@ -93,10 +90,6 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        ReservationConfig(arrival=self.arrival)  # an unknown name is one line
-        if self.observation not in LAYOUTS:
-            raise FieldError("observation", f"must be one of {', '.join(LAYOUTS)} "
-                             f"(got {self.observation!r})")
         if len(set(self.nets)) > 1 and self.observation != "local":
             raise FieldError("mix_nets", "several nets need --observation local: the flat "
                              "view has one input per connection of a single junction")

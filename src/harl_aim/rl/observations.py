@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.config import FieldError, check_fields, param
+from harl_aim.config import check_fields, param
 from harl_aim.reservation.table import ReservationTable
 from harl_aim.scenario.build import Scenario
 from harl_aim.sim.snapshot import Snapshot
@@ -57,15 +57,12 @@ class ObservationConfig:
                                   "m", gt=0)
     layout: str = param("flat", "x and G: flat (per connection, the paper's) or local (the ego "
                         "and its nearest vehicles, the same on every junction)",
-                        allowed=", ".join(LAYOUTS))
+                        choices=LAYOUTS)
     neighbours: int = param(12, "vehicles in G with layout local", "", ge=1, le=64)
     neighbour_range: float = param(100.0, "radius of G with layout local", "m", gt=0)
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.layout not in LAYOUTS:
-            raise FieldError("layout", f"must be one of {', '.join(LAYOUTS)} "
-                             f"(got {self.layout!r})")
 
 
 @dataclass(frozen=True)
