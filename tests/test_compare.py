@@ -214,3 +214,24 @@ def test_a_run_whose_sumo_fails_is_one_line_and_the_others_go_on(tmp_path):
     assert not (tmp_path / "out/runs/broken_ctl.WrongSignal/flow450/seed1").exists()
     assert "| fixed-time |" in proc.stdout  # the other run went on, and its table is there
     assert not list((tmp_path / "out").rglob(".*.tmp-*"))
+
+
+def test_a_complete_run_is_known_by_its_policy_digest_not_its_path(tmp_path):
+    """A clone elsewhere reuses a run of the same policy; a retrained policy runs again."""
+    import dataclasses
+
+    from harl_aim.evaluate import RESULT_FILES, reusable
+    from harl_aim.metrics.aggregate import Summary
+
+    config = {"run": {"method": "harl", "seed": 1}, "demand": "poisson",
+              "policy": {"path": "/one/clone/policy.pt", "sha256": "ab12"}}
+    summary = {f.name: 1 for f in dataclasses.fields(Summary)}
+    for name in RESULT_FILES:
+        (tmp_path / name).write_text("")
+    (tmp_path / "config.json").write_text(json.dumps(config))
+    (tmp_path / "metrics.json").write_text(json.dumps(summary))
+    moved = {**config, "policy": {"path": "/another/clone/policy.pt", "sha256": "ab12"}}
+    assert reusable(tmp_path, moved) == Summary(**summary)
+    retrained = {**config, "policy": {"path": "/one/clone/policy.pt", "sha256": "cd34"}}
+    assert reusable(tmp_path, retrained) is None
+    assert reusable(tmp_path, {**config, "run": {"method": "harl", "seed": 2}}) is None

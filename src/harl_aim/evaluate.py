@@ -166,13 +166,21 @@ def run_config(run: RunConfig, scenario_cfg: ScenarioConfig, controller_settings
             **({"policy": policy} if policy else {})}
 
 
+def _same_run(config: dict) -> dict:
+    """What of a run's record must match for two runs to be the same: all of it but where its
+    policy file lies (its digest says which policy it is, wherever the clone is)."""
+    if "policy" not in config:
+        return config
+    return {**config, "policy": {k: v for k, v in config["policy"].items() if k != "path"}}
+
+
 def reusable(out: Path, config: dict, traced: bool = False) -> Summary | None:
     """The summary of the complete run in `out` when it was made with exactly `config`
     (`run_config`'s record; and traced, if `traced`), else None."""
     try:
         # a folder from before demand files recorded none: its arrivals were Poisson
         stored = {"demand": "poisson", **json.loads((out / "config.json").read_text())}
-        if stored != json.loads(json.dumps(config)):
+        if _same_run(stored) != _same_run(json.loads(json.dumps(config))):
             return None
         metrics = json.loads((out / "metrics.json").read_text())
         if not all((out / name).is_file() for name in RESULT_FILES) or \
