@@ -105,3 +105,19 @@ def test_a_learned_controller_tells_the_table_state_of_its_cavs(run_controller):
                                                       ("controller_state", ""))}}
     row["collider_controller_state"] = "learned: junction, table HOLD (clash) at the decision"
     assert cause(row) == "learned CAV kept its slots by the HOLD rule while it clashed"
+
+
+def test_motion_tells_speeding_up_steady_and_how_hard_a_vehicle_slowed():
+    from harl_aim.metrics.collisions import motion
+
+    def speeds(v):
+        return " ".join(f"{x:.2f}" for x in v)
+
+    ramp = np.arange(30) * 0.1
+    assert motion(speeds(5 + 0.1 * ramp)) == "steady"
+    assert motion(speeds(5 + 1.0 * ramp)) == "speeding up"
+    assert motion(speeds(8 - 1.0 * ramp)) == "slowing, at most 1.2 m/s^2"
+    # a second of 4 m/s^2 at the end of an otherwise steady run
+    late = np.r_[np.full(20, 8.0), 8 - 0.4 * np.arange(1, 11)]
+    assert motion(speeds(late)) == "slowing, harder than 1.2 m/s^2 in some half-second"
+    assert motion(speeds([3.0, 3.1, 3.2])) is None

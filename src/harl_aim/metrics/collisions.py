@@ -120,6 +120,31 @@ def cause(row: dict[str, str]) -> str:
     return "not told"
 
 
+TREND_M_S2 = 0.2
+"""A mean acceleration over the last 3 s within this of 0 [m/s^2] is steady."""
+HARD_BRAKE_M_S2 = 1.2
+"""Braking harder than this [m/s^2] in some half-second is past what HARL's lower agents can
+ask for (Table 1: -0.55 m/s per 0.5 s, plus the upper agent's span, which is never negative)."""
+
+
+def motion(speeds: str, step: float = 0.1) -> str | None:
+    """What a vehicle did over its last 3 s before impact, from `speed_last_3s_m_s` (one
+    speed per `step` s): speeding up, steady, or slowing (and how hard at most); None when
+    fewer than 1 s of speeds were kept."""
+    v = np.array(speeds.split(), dtype=float)
+    half = round(0.5 / step)
+    if len(v) <= 2 * half:
+        return None
+    mean_accel = (v[-1] - v[0]) / (step * (len(v) - 1))
+    if mean_accel > TREND_M_S2:
+        return "speeding up"
+    if mean_accel >= -TREND_M_S2:
+        return "steady"
+    hardest = -float(np.min(v[half:] - v[:-half])) / (half * step)
+    return (f"slowing, at most {HARD_BRAKE_M_S2:g} m/s^2" if hardest <= HARD_BRAKE_M_S2
+            else f"slowing, harder than {HARD_BRAKE_M_S2:g} m/s^2 in some half-second")
+
+
 def summary_text(runs: list[Path]) -> str:
     """Counts by pair type, movement pair, conflict point and place, over the runs' events."""
     rows = [r for run in runs for r in read_collisions(run)]
@@ -140,7 +165,10 @@ def summary_text(runs: list[Path]) -> str:
         "controller state (either vehicle)": Counter(
             re.sub(r"\d+(\.\d+)?", "#", r[f"{side}_controller_state"]) or "(none)"
             for r in rows for side in ("collider", "victim")),
-        "cause (where it can be told)": Counter(cause(r) for r in rows)}
+        "cause (where it can be told)": Counter(cause(r) for r in rows),
+        "what each CAV did in its last 3 s": Counter(
+            motion(r[f"{side}_speed_last_3s_m_s"]) or "(under 1 s of speeds)"
+            for r in rows for side in ("collider", "victim") if r[f"{side}_type"] == "cav")}
     for title, counter in counts.items():
         lines.append(f"\nby {title}:")
         lines += [f"  {n:5d}  {key}" for key, n in counter.most_common()]
