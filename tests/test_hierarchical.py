@@ -4,7 +4,8 @@ actions, period-summed rewards, outcomes."""
 import numpy as np
 import pytest
 
-from harl_aim.rl.hierarchy import AGENTS, N_RATIO
+from harl_aim.reservation import ASSIGNED
+from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, N_RATIO
 from harl_aim.rl.process import HierarchicalProcess
 from harl_aim.rl.rollout import Rollout
 from harl_aim.scenario import ScenarioConfig, build_scenario
@@ -117,5 +118,44 @@ def test_safety_rewards_add_collision_and_waiting_costs(tmp_path):
             assert shadow is not None
         assert waited, "random actions stop some CAVs, and waiting costs"
         print(f"{waited} upper outcomes with a waiting cost, {hits} with a collision")
+    finally:
+        rollout.close()
+
+
+def test_slots_rewards_charge_the_area_agents_for_an_unbooked_entry(tmp_path):
+    """`slots` earns what `safety` earns on the same decisions, plus -1000 to agents 1 and 2
+    for each CAV that crossed the stop line without a clear slot at the decision before."""
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=100.0,
+                        seed=5)
+    core = HierarchicalProcess(sc, end_time=90.0, rewards="slots")
+    safety = HierarchicalProcess(sc, end_time=90.0, rewards="safety")
+    rollout = Rollout(core, start=20.0)
+    rollout.reset()
+    safety.begin(core.snap)
+    rng = np.random.default_rng(2)
+    charged = booked_entries = 0
+    try:
+        while not rollout.done:
+            for _level in range(2):
+                acts = {a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
+                        for a, b in core.batches().items()}
+                command = core.take(acts)
+                safety.take(acts)
+            in_area = core.snap.index[(core.zone == AREA) & ~core.snap.is_hv]
+            clear = set(core.snap.index[core.table.status == ASSIGNED].tolist())
+            out = rollout.step(*command)
+            collided = {int(k) for o in out.values() for k in o.vehicles[o.collided]}
+            ref = safety.advance(core.snap, collided)
+            entered = set(core.snap.index[core.zone == JUNCTION].tolist()) & set(in_area.tolist())
+            unbooked = entered - clear
+            booked_entries += len(entered & clear)
+            for agent, o in out.items():
+                np.testing.assert_array_equal(o.vehicles, ref[agent].vehicles)
+                due = np.isin(o.vehicles, list(unbooked)) if agent in (1, 2) else False
+                np.testing.assert_allclose(o.reward - ref[agent].reward,
+                                           np.where(due, -1000.0, 0.0))
+                charged += int(np.sum(due))
+        assert charged, "random actions take some CAVs over the line without a slot"
+        print(f"{charged} outcomes charged for an unbooked entry, {booked_entries} booked entries")
     finally:
         rollout.close()

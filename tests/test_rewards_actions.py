@@ -57,7 +57,7 @@ def test_reward_schemes():
     np.testing.assert_array_equal(paper.collided(np.array([True, False])), 0.0)
     np.testing.assert_allclose(safety.waiting(waited), [-0.05, -1.0, -safety.wait_cap])
     np.testing.assert_array_equal(safety.collided(np.array([True, False])), [-1000.0, 0.0])
-    with pytest.raises(UsageError, match="--rewards must be one of paper, safety, time"):
+    with pytest.raises(UsageError, match="--rewards must be one of paper, safety, slots, time"):
         reward_scheme("fast")
     # `time` (behind the shield): the table's clash terms are gone, the lower agents pay time
     time, in_zone, left = reward_scheme("time"), np.array([True, True, False]), \
@@ -68,6 +68,12 @@ def test_reward_schemes():
     np.testing.assert_array_equal(time.lower(in_zone, flags), [-1.0, -1.0, 0.0])
     np.testing.assert_array_equal(paper.lower(in_zone, flags), [-50.0, 0.0, 0.0])
     np.testing.assert_allclose(time.waiting(waited), safety.waiting(waited))
+    # `slots`: safety's terms, and an unbooked entry costs what a collision costs
+    slots, entered = reward_scheme("slots"), np.array([True, False])
+    np.testing.assert_array_equal(slots.entered(entered), [-1000.0, 0.0])
+    np.testing.assert_array_equal(safety.entered(entered), 0.0)
+    np.testing.assert_allclose(slots.waiting(waited), safety.waiting(waited))
+    assert slots.collision == safety.collision and slots.table
 
 
 def test_hold_rule_switch():

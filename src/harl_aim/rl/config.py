@@ -65,8 +65,10 @@ class TrainConfig:
                                "flow in turn; none: --hv-share alone", allowed="each in [0, 1]")
     rewards: str = param("paper", "reward scheme: paper (the paper's table-based rewards "
                          "alone), safety (they, plus a cost of collisions and of waiting "
-                         "that grows) or time (safety's without the table's clash terms, for "
-                         "--shield 1; rl/rewards.py)", allowed="paper, safety, time")
+                         "that grows), slots (safety's, plus a collision's cost to the area "
+                         "agents for a CAV that crosses the stop line without a clear slot) "
+                         "or time (safety's without the table's clash terms, for --shield 1; "
+                         "rl/rewards.py)", allowed="paper, safety, slots, time")
     hold_rule: int = param(1, "the paper's HOLD rule: a CAV that clashes but was assigned at "
                            "the previous decision keeps its speed (1, the paper), or takes its "
                            "agents' action (0; docs/design.md, 'Reward schemes')", "", ge=0,

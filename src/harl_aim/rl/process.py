@@ -26,13 +26,20 @@ import numpy as np
 from harl_aim.config import check_fields, param
 from harl_aim.errors import UsageError
 from harl_aim.registry import register
-from harl_aim.reservation import HOLD, UNASSIGNED, ReservationBuilder, ReservationConfig
+from harl_aim.reservation import (
+    ASSIGNED,
+    HOLD,
+    UNASSIGNED,
+    ReservationBuilder,
+    ReservationConfig,
+)
 from harl_aim.rl.hierarchy import (
     AGENTS,
     AREA,
     JUNCTION,
     LOWER_DT,
     N_RATIO,
+    OUTSIDE,
     compose_action,
     speed_change_bounds,
     zone_of,
@@ -138,6 +145,10 @@ class DecisionProcess(ABC):
         """Forget every earlier decision and build the first one from `snap`."""
         self._assigned = np.zeros(len(self.scenario.demand), dtype=bool)
         """Per vehicle index: assigned in the table at the previous decision (the HOLD rule)."""
+        self._clear = np.zeros(len(self.scenario.demand), dtype=bool)
+        """Per vehicle index: a clear slot (ASSIGNED) in the table at the current decision."""
+        self._zone = np.full(len(self.scenario.demand), OUTSIDE)
+        """Per vehicle index: its zone at the current decision."""
         self._waited = np.zeros(len(self.scenario.demand))
         """Per vehicle index: seconds the CAV has waited in the zones so far (the rewards)."""
         self._reset_books()
@@ -172,9 +183,19 @@ class DecisionProcess(ABC):
         self.zone = zone_of(snap.dist_to_stop, self.scenario.net.path_lengths[snap.movement],
                             self.config.control_zone)
         """(N,) AREA, JUNCTION or OUTSIDE per snapshot row."""
+        self._clear_before, self._zone_before = self._clear.copy(), self._zone.copy()
+        self._clear[:], self._zone[:] = False, OUTSIDE
+        self._clear[snap.index], self._zone[snap.index] = table.status == ASSIGNED, self.zone
         self.rows = np.flatnonzero(~snap.is_hv & np.isin(self.zone, (AREA, JUNCTION)))
         """Snapshot rows of the CAVs in the area or the junction: the agents' vehicles."""
         self.obs = self._observer.observe(snap, table, self.rows)
+
+    def _entry_terms(self) -> np.ndarray:
+        """Per vehicle index, the stop-line term of the reward scheme in the step that has just
+        ended: for the CAVs that went from the area into the junction without a clear slot at
+        the decision before."""
+        unbooked = (self._zone_before == AREA) & (self._zone == JUNCTION) & ~self._clear_before
+        return self.rewards.entered(unbooked & ~self.scenario.demand.is_hv)
 
     def _waiting_terms(self) -> np.ndarray:
         """Per vehicle index, the waiting term of the reward scheme in the step that has just
@@ -364,12 +385,12 @@ class HierarchicalProcess(DecisionProcess):
         clash, clashed = self._per_vehicle(self.table.clash), self._per_vehicle(self.table.clashed)
         hit = np.zeros(len(self.scenario.demand), bool)
         hit[list(collided)] = True
-        scheme, waiting = self.rewards, self._waiting_terms()
+        scheme, waiting, entry = self.rewards, self._waiting_terms(), self._entry_terms()
         out = {}
         for zone, agent in self.LOWER_OF_ZONE.items():
             k = self._acted[agent]
             stays = zone_now[k] == zone
-            reward = scheme.lower(stays, clash[k]) + scheme.collided(hit[k])
+            reward = scheme.lower(stays, clash[k]) + scheme.collided(hit[k]) + entry[k]
             out[agent] = Outcome(agent, k, reward, ~stays | hit[k], truncated, hit[k])
         # upper agents: one step reward per CAV with a running decision, summed over the period
         for zone, agent in self.UPPER_OF_ZONE.items():
@@ -377,7 +398,7 @@ class HierarchicalProcess(DecisionProcess):
             inside = zone_now[k] == zone
             left = ~inside & ~hit[k]
             self.upper_reward[k] += (scheme.upper_step(inside, left, clashed[k])
-                                     + scheme.collided(hit[k])
+                                     + scheme.collided(hit[k]) + entry[k]
                                      + np.where(inside, waiting[k], 0.0))
             self.upper_steps[k] += 1
             done = ~inside | hit[k]
@@ -444,5 +465,5 @@ class SingleLevelProcess(DecisionProcess):
         stays = inside[k] & ~hit[k]
         reward = (self.rewards.upper_step(stays, ~inside[k] & ~hit[k], clashed[k])
                   + self.rewards.lower(stays, clash[k]) + self.rewards.collided(hit[k])
-                  + self._waiting_terms()[k])
+                  + self._waiting_terms()[k] + self._entry_terms()[k])
         return {SINGLE: Outcome(SINGLE, k, reward, ~stays, self.truncated, hit[k])}

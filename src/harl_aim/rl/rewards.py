@@ -10,6 +10,11 @@ better in one training run, docs/design.md, "Reward schemes") adds two terms to 
 - waiting is dear and grows dearer: a CAV slower than `wait_speed` in the zones pays, per step
   of 0.5 s, `wait_cost` times the seconds it has been slow so far (up to `wait_cap` per step),
   to the upper agent of its zone (the one that "lets the ego vehicle pass as fast as possible").
+`slots` (beyond the paper) adds to `safety`'s terms the cost of a collision for a CAV that
+crosses the stop line without a clear slot in the expected table (not ASSIGNED at the decision
+before), to the area agents that brought it there (agents 1 and 2; for `sac`, its one agent).
+Under the paper's rewards the area agents earn +50 for leaving their zone whatever follows, and
+never see a collision in the junction, where another pair of agents is in charge.
 `time` (beyond the paper; for training behind `harl-shield`'s safety layer, `train --shield 1`,
 where the reservation core keeps the CAVs apart) drops the table's clash terms and leaves time:
 the upper agents' -1 per step in the zone and +50 on leaving, `safety`'s collision and waiting
@@ -58,10 +63,16 @@ class RewardScheme:
     """The expected table's clash terms (-300 while clashed, -50 while it would clash) count."""
     lower_step: float = 0.0
     """Cost per step in the zone to the lower agents."""
+    unbooked_entry: float = 0.0
+    """Cost of crossing the stop line without a clear slot in the table, to the area agents."""
 
     def collided(self, hit: np.ndarray) -> np.ndarray:
         """The collision term of each CAV (0 or -collision)."""
         return np.where(hit, -self.collision, 0.0)
+
+    def entered(self, unbooked: np.ndarray) -> np.ndarray:
+        """The stop-line term of each CAV (0 or -unbooked_entry)."""
+        return np.where(unbooked, -self.unbooked_entry, 0.0)
 
     def waiting(self, waited_s: np.ndarray) -> np.ndarray:
         """The waiting term of each CAV, given the seconds it has been waiting so far."""
@@ -82,6 +93,8 @@ REWARD_SCHEMES = {
     "paper": RewardScheme("paper"),
     "safety": RewardScheme("safety", collision=1000.0, wait_speed=1.0, wait_cost=0.1,
                            wait_cap=5.0),
+    "slots": RewardScheme("slots", collision=1000.0, wait_speed=1.0, wait_cost=0.1,
+                          wait_cap=5.0, unbooked_entry=1000.0),
     "time": RewardScheme("time", collision=1000.0, wait_speed=1.0, wait_cost=0.1, wait_cap=5.0,
                          table=False, lower_step=1.0),
 }
