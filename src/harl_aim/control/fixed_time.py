@@ -15,6 +15,7 @@ In `two-phase` and `split` every green ends with yellow, then all-red, and nets 
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,12 +104,13 @@ class FixedTime(Controller):
             self.program = [(d, state) for phase in states
                             for d, state in zip((green, cfg.yellow, cfg.all_red), phase)]
         """The plan as (duration [s], state) in cycle order."""
-        self._ends = np.cumsum([d for d, _ in self.program])
+        # phase ends within the cycle, as a list: bisect on it is cheaper per step than numpy
+        self._ends: list[float] = np.cumsum([d for d, _ in self.program]).tolist()
         self._last: str | None = None
 
     def state_at(self, t: float) -> str:
         """The signal state at time `t` [s]: the program's phase then, round-robin."""
-        k = int(np.searchsorted(self._ends, t % self._ends[-1], side="right"))
+        k = bisect.bisect_right(self._ends, t % self._ends[-1])
         return self.program[min(k, len(self.program) - 1)][1]
 
     def act(self, snap: Snapshot) -> Command:

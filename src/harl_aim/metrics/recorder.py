@@ -52,6 +52,8 @@ class Recorder:
         self.window_start = window_start
         self.deadlock_after, self.waiting_zone = deadlock_after, waiting_zone
         self.path_length = path_length
+        self._exit_line = -path_length
+        """Per movement: distance to the stop line where its path leaves the junction [m]."""
         nan = np.full(n_vehicles, np.nan)
         self.depart = nan.copy()
         """Actual insertion time [s]."""
@@ -76,44 +78,52 @@ class Recorder:
         """[start, end] of each deadlock: `deadlock_after` s or more in which no vehicle left
         the junction while some waited in the control zone; end is NaN while it lasts [s]."""
         self._stall_since: float | None = None
-        # the snapshots of the last HISTORY_S (references, nothing copied on the per-step path),
-        # so that a collision, whose vehicles SUMO removes in its step, is told with their state
-        self._recent: deque[Snapshot] = deque(maxlen=max(2, round(HISTORY_S / step_length)))
+        # each vehicle's speed over the last HISTORY_S, as (index, speed) of every step, and the
+        # last snapshot, so that a collision, whose vehicles SUMO removes in its step, is told
+        # with their state (references, nothing copied on the per-step path; only these two
+        # arrays of each step are held, so the rest of a snapshot is freed after its step)
+        self._recent: deque[tuple[np.ndarray, np.ndarray]] = \
+            deque(maxlen=max(2, round(HISTORY_S / step_length)))
+        self._last: Snapshot | None = None
         self.impacts: list[Impact] = []
         """Per collision event, in the order of `collisions`: both vehicles' last state."""
 
     def update(self, snap: Snapshot) -> None:
         t, dt = snap.time, self.step_length
-        self.depart[snap.departed] = t
+        if len(snap.departed):
+            self.depart[snap.departed] = t
         k, d = snap.index, snap.dist_to_stop
-        prev = self._prev_dist[k]  # a copy: fancy indexing
-        new = np.isnan(prev)
-        prev[new] = d[new]  # inserted this step: no crossing yet
-        exit_line = -self.path_length[snap.movement]
+        # NaN for a vehicle inserted this step: it compares False, so it crosses no line yet
+        prev = self._prev_dist[k]
+        exit_line = self._exit_line[snap.movement]
         for line, times in ((self.window_start, self.t_enter), (exit_line, self.t_exit)):
-            crossed = np.flatnonzero((prev > line) & (d <= line))
+            crossed = ((prev > line) & (d <= line)).nonzero()[0]
             if len(crossed):
                 at = line if np.isscalar(line) else line[crossed]
                 frac = (prev[crossed] - at) / (prev[crossed] - d[crossed])
                 times[k[crossed]] = t - dt + frac * dt
         # `crossed` is now of the last line, the junction's exit: who left it this step
-        self._watch_stall(t, moving=len(crossed) > 0 or not bool(np.any(
-            (snap.speed < STOPPED_M_S) & (d > 0) & (d <= self.waiting_zone))))
-        read = np.flatnonzero(~np.isnan(snap.fuel_rate))
-        kr, fuel_step = k[read], snap.fuel_rate[read] * dt
-        self.fuel_read_mg[kr] += fuel_step
-        # a step counts for the window when the vehicle ends it inside the window
-        dr = d[read]
-        inside = (dr <= self.window_start) & (dr > exit_line[read]) & ~np.isnan(self.t_enter[kr])
-        self.fuel_window_mg[kr[inside]] += fuel_step[inside]
+        self._watch_stall(t, moving=len(crossed) > 0 or not (
+            (snap.speed < STOPPED_M_S) & (d > 0) & (d <= self.waiting_zone)).any())
+        read = (~np.isnan(snap.fuel_rate)).nonzero()[0]
+        if len(read):
+            kr, fuel_step = k[read], snap.fuel_rate[read] * dt
+            self.fuel_read_mg[kr] += fuel_step
+            # a step counts for the window when the vehicle ends it inside the window
+            dr = d[read]
+            inside = (dr <= self.window_start) & (dr > exit_line[read]) & \
+                ~np.isnan(self.t_enter[kr])
+            self.fuel_window_mg[kr[inside]] += fuel_step[inside]
         self._prev_dist[k] = d
-        self.arrive[snap.arrived] = t
+        if len(snap.arrived):
+            self.arrive[snap.arrived] = t
         self.pending = snap.pending
         for c in snap.collisions:  # before the state below is overwritten with this step's
             self.collisions.append(c)
             self.collided[[c.collider, c.victim]] = True
             self.impacts.append(self._impact(c))
-        self._recent.append(snap)
+        self._recent.append((snap.index, snap.speed))
+        self._last = snap
 
     def describe_impacts(self, states: list[tuple[str, str]]) -> None:
         """The controller's view of both vehicles of each of the last `len(states)` impacts
@@ -127,13 +137,13 @@ class Recorder:
         pair = [c.collider, c.victim]
         speeds = np.full((2, len(self._recent)), np.nan)  # oldest first
         xy = np.full((2, 2), np.nan)
-        for j, snap in enumerate(self._recent):
-            rows = [np.flatnonzero(snap.index == k) for k in pair]
+        for j, (index, speed) in enumerate(self._recent):
+            rows = [np.flatnonzero(index == k) for k in pair]
             for i, row in enumerate(rows):
                 if len(row):
-                    speeds[i, j] = snap.speed[row[0]]
+                    speeds[i, j] = speed[row[0]]
                     if j == len(self._recent) - 1:
-                        xy[i] = snap.xy[row[0]]
+                        xy[i] = self._last.xy[row[0]]
         accel = (speeds[:, -1] - speeds[:, -2]) / self.step_length if speeds.shape[1] > 1 \
             else np.full(2, np.nan)
         return Impact(xy, speeds[:, -1].copy(), accel, speeds)

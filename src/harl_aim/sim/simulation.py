@@ -11,6 +11,7 @@ measured, and the trips' time loss comes from SUMO's tripinfo output at the end.
 
 from __future__ import annotations
 
+import bisect
 import os
 import shutil
 import sys
@@ -27,7 +28,7 @@ from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.config import WINDOW_START_M
 from harl_aim.scenario.demand import vehicle_id, vehicle_index
 from harl_aim.scenario.tools import binary
-from harl_aim.sim.command import Command
+from harl_aim.sim.command import NO_COMMAND, Command
 from harl_aim.sim.lanes import LaneTable
 from harl_aim.sim.snapshot import Collision, Snapshot
 
@@ -36,6 +37,9 @@ from harl_aim.sim.snapshot import Collision, Snapshot
 # at the junction (bits 3, 4 off; bit 5 on: disregard foes already inside the junction).
 SPEED_MODE_CONTROLLED = 0b100111
 SPEED_MODE_DEFAULT = 0b011111
+
+_NO_VEHICLES = np.zeros(0, dtype=np.int64)
+_NO_VEHICLES.flags.writeable = False  # shared by every step without departures or arrivals
 
 
 _libsumo_busy = False
@@ -78,10 +82,6 @@ class Simulation:
         self._is_hv = scenario.demand.is_hv
         self.fuel_from = fuel_from
         n = len(scenario.demand)
-        self._odometer = np.full(n, np.nan)
-        """Distance driven at the last step [m]; NaN before departure."""
-        self._dist_at_depart = np.full(n, np.nan)
-        """Distance to the stop line at insertion [m]."""
         options = dict(extra_options or {})
         self._scratch = None
         if "tripinfo-output" not in options:
@@ -103,11 +103,15 @@ class Simulation:
         # the vehicles on the network, kept up to date from SUMO's departure and arrival
         # events (asking SUMO for its id list and parsing ids every step costs more)
         self._ids: list[str] = []
-        self._index = np.zeros(0, dtype=np.int64)
         self._on_network = np.zeros(n, dtype=bool)
+        self._rows = _Rows.empty()
         # departure times as SUMO reads them from the routes file, in its integer milliseconds
-        self._depart_ms = np.round(np.round(scenario.demand.depart, 2) * 1000).astype(np.int64)
+        # (a list: bisect on it is cheaper per step than numpy on an array)
+        self._depart_ms: list[int] = np.round(
+            np.round(scenario.demand.depart, 2) * 1000).astype(np.int64).tolist()
         self._inserted = 0
+        self._time = 0.0
+        """SUMO's time after the last step (at the start until the first) [s]."""
         self.signal_links: np.ndarray | None = None
         """Movement of each link index of the junction's traffic light (signalized runs)."""
 
@@ -135,12 +139,20 @@ class Simulation:
             sumo.start(self._cmd)
             _libsumo_busy = True
         self._sumo = sumo
-        # libsumo's own C function, without the Python wrapper around it: called once per
-        # vehicle and step, the wrapper alone costs about a tenth of a bare SUMO step
+        # libsumo's own C functions, without the Python wrappers around them: the per-vehicle
+        # one alone costs about a tenth of a bare SUMO step through its wrapper. (libsumo's
+        # simulationStep wrapper adds only the step listeners, which no one here registers.)
         native = getattr(sumo, "_libsumo", None)
-        self._get_distance = getattr(native, "vehicle_getDistance", sumo.vehicle.getDistance)
-        self._get_fuel = getattr(native, "vehicle_getFuelConsumption",
-                                 sumo.vehicle.getFuelConsumption)
+        sim, veh = sumo.simulation, sumo.vehicle
+        self._simulation_step = getattr(native, "simulation_step", sumo.simulationStep)
+        self._get_time = getattr(native, "simulation_getTime", sim.getTime)
+        self._departed_ids = getattr(native, "simulation_getDepartedIDList",
+                                     sim.getDepartedIDList)
+        self._arrived_ids = getattr(native, "simulation_getArrivedIDList", sim.getArrivedIDList)
+        self._get_collisions = getattr(native, "simulation_getCollisions", sim.getCollisions)
+        self._get_distance = getattr(native, "vehicle_getDistance", veh.getDistance)
+        self._get_fuel = getattr(native, "vehicle_getFuelConsumption", veh.getFuelConsumption)
+        self._time = float(self._get_time())
         if self.signalized:
             tls = self.net.junction_id
             by_lanes = {(m.from_lane, m.to_lane): m.index for m in self.net.movements}
@@ -173,45 +185,28 @@ class Simulation:
 
     # -- stepping ---------------------------------------------------------------------------
     def step(self) -> Snapshot:
-        sumo = self._sumo
-        sim, veh = sumo.simulation, sumo.vehicle
-        started = float(sim.getTime())
-        sumo.simulationStep()
-        ids_departed = list(sim.getDepartedIDList())
-        departed = np.fromiter(map(vehicle_index, ids_departed), dtype=np.int64)
-        if len(departed):
-            lane_pos = np.fromiter(map(veh.getLanePosition, ids_departed), dtype=float,
-                                   count=len(departed))
-            self._dist_at_depart[departed] = \
-                self.lanes.incoming_length[self._movement[departed]] - lane_pos
-            self._odometer[departed] = np.nan
-            self._inserted += len(departed)
+        started = self._time
+        self._simulation_step()
+        self._time = now = float(self._get_time())
+        ids_departed = self._departed_ids()
+        ids_arrived = self._arrived_ids()
+        sumo_collisions = self._get_collisions()
         collisions = tuple(Collision(started, vehicle_index(c.collider),
                                      vehicle_index(c.victim), c.type, c.lane, float(c.pos))
-                           for c in sim.getCollisions())
-        collided = {c.collider for c in collisions} | {c.victim for c in collisions}
-        # SUMO lists the vehicles it removed after a collision among the arrived ones too
-        gone = set(map(vehicle_index, sim.getArrivedIDList())) | collided
-        arrived = sorted(gone - collided)
-        self._controlled.difference_update(gone)
-        if gone:
-            self._on_network[list(gone)] = False
-            keep = self._on_network[self._index]
-            self._index = self._index[keep]
-            self._ids = [v for v, kept in zip(self._ids, keep.tolist()) if kept]
-        if len(departed):  # appended last: their rows are the snapshot's last ones
-            self._on_network[departed] = True
-            self._index = np.concatenate([self._index, departed])
-            self._ids += ids_departed
-        ids, index = self._ids, self._index
+                           for c in sumo_collisions) if sumo_collisions else ()
+        if ids_departed or ids_arrived or collisions:
+            departed, arrived = self._update_rows(ids_departed, ids_arrived, collisions)
+        else:  # most steps: the same vehicles, in the same rows, as at the last one
+            departed = arrived = _NO_VEHICLES
+        ids, rows = self._ids, self._rows
         n = len(ids)
         odometer = np.fromiter(map(self._get_distance, ids), dtype=float, count=n)
-        movement = self._movement[index]
-        dist = self._dist_at_depart[index] - odometer
-        speed = (odometer - self._odometer[index]) / self.scenario.step_length
+        movement = rows.movement
+        dist = rows.dist_at_depart - odometer
+        speed = (odometer - rows.odometer) / self.scenario.step_length
         if len(departed):  # no previous odometer: ask SUMO for their insertion speed
-            speed[n - len(departed):] = list(map(veh.getSpeed, ids_departed))
-        self._odometer[index] = odometer
+            speed[n - len(departed):] = list(map(self._sumo.vehicle.getSpeed, ids_departed))
+        rows.odometer = odometer
         lanes, length = self.lanes, self.scenario.vehicles.length
 
         def geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -222,24 +217,52 @@ class Simulation:
         if self.fuel_from is None:
             fuel[:] = list(map(self._get_fuel, ids))
         else:
-            zone = (dist <= self.fuel_from) & (dist > -self.lanes.path_length[movement])
-            read = np.flatnonzero(zone)
-            fuel[read] = [self._get_fuel(ids[j]) for j in read.tolist()]
+            read = ((dist <= self.fuel_from) & (dist > rows.exit_dist)).nonzero()[0]
+            if len(read):
+                fuel[read] = list(map(self._get_fuel, map(ids.__getitem__, read.tolist())))
         return Snapshot.with_geometry(
-            geometry, time=float(sim.getTime()), index=index, is_hv=self._is_hv[index],
-            movement=movement, speed=speed, dist_to_stop=dist, fuel_rate=fuel,
-            departed=departed, arrived=np.array(arrived, dtype=np.int64),
+            geometry, time=now, index=rows.index, is_hv=rows.is_hv, movement=movement,
+            speed=speed, dist_to_stop=dist, fuel_rate=fuel, departed=departed, arrived=arrived,
             collisions=collisions, pending=self._pending(started))
+
+    def _update_rows(self, ids_departed: tuple[str, ...], ids_arrived: tuple[str, ...],
+                     collisions: tuple[Collision, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Take the vehicles that left out of the rows, then append those inserted in this
+        step; returns the indices of both (arrived: collided ones excluded)."""
+        collided = {c.collider for c in collisions} | {c.victim for c in collisions}
+        # SUMO lists the vehicles it removed after a collision among the arrived ones too
+        gone = set(map(vehicle_index, ids_arrived)) | collided
+        arrived = np.array(sorted(gone - collided), dtype=np.int64)
+        self._controlled.difference_update(gone)
+        if gone:
+            self._on_network[list(gone)] = False
+            keep = self._on_network[self._rows.index]
+            self._rows = self._rows.select(keep)
+            self._ids = [v for v, kept in zip(self._ids, keep.tolist()) if kept]
+        departed = np.fromiter(map(vehicle_index, ids_departed), dtype=np.int64,
+                               count=len(ids_departed))
+        if len(departed):  # appended last: their rows are the snapshot's last ones
+            lane_pos = np.fromiter(map(self._sumo.vehicle.getLanePosition, ids_departed),
+                                   dtype=float, count=len(departed))
+            movement = self._movement[departed]
+            self._rows = self._rows.append(
+                departed, movement, self._is_hv[departed],
+                self.lanes.incoming_length[movement] - lane_pos, -self.lanes.path_length[movement])
+            self._on_network[departed] = True
+            self._ids += ids_departed
+            self._inserted += len(departed)
+        return departed, arrived
 
     def _pending(self, started: float) -> int:
         """Vehicles due by the start of this step that SUMO has not inserted: SUMO tries to
         insert, at the start of each step, every vehicle whose departure time has come."""
-        due = np.searchsorted(self._depart_ms, round(started * 1000), side="right")
-        return int(due) - self._inserted
+        return bisect.bisect_right(self._depart_ms, round(started * 1000)) - self._inserted
 
     # -- commands ---------------------------------------------------------------------------
     def apply(self, cmd: Command) -> None:
         """Carry out a controller's command: releases, then speeds, then the signal state."""
+        if cmd is NO_COMMAND:  # most steps of a signal
+            return
         if len(cmd.release):
             self.release(cmd.release)
         if len(cmd.vehicles):
@@ -276,3 +299,43 @@ class Simulation:
         SUMO then holds this state until the next call: it never advances phases by itself.
         """
         self._sumo.trafficlight.setRedYellowGreenState(self.net.junction_id, state)
+
+
+class _Rows:
+    """The vehicles on the network in the snapshot's row order, with what stays the same for
+    each while it drives, and the last odometer. When vehicles come or go the arrays are
+    replaced, never written, so the snapshots that share them (index, movement, is_hv) stay as
+    they were; all but the odometer are read-only."""
+
+    def __init__(self, index: np.ndarray, movement: np.ndarray, is_hv: np.ndarray,
+                 dist_at_depart: np.ndarray, exit_dist: np.ndarray, odometer: np.ndarray) -> None:
+        for array in (index, movement, is_hv, dist_at_depart, exit_dist):
+            array.flags.writeable = False
+        self.index = index
+        """Vehicle index of each row."""
+        self.movement = movement
+        self.is_hv = is_hv
+        self.dist_at_depart = dist_at_depart
+        """Distance to the stop line at insertion [m]."""
+        self.exit_dist = exit_dist
+        """Distance to the stop line where the path leaves the junction (negative) [m]."""
+        self.odometer = odometer
+        """Distance driven at the last step [m]; NaN before the first."""
+
+    @classmethod
+    def empty(cls) -> _Rows:
+        return cls(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                   np.zeros(0, dtype=bool), np.zeros(0), np.zeros(0), np.zeros(0))
+
+    def select(self, keep: np.ndarray) -> _Rows:
+        return _Rows(self.index[keep], self.movement[keep], self.is_hv[keep],
+                     self.dist_at_depart[keep], self.exit_dist[keep], self.odometer[keep])
+
+    def append(self, index: np.ndarray, movement: np.ndarray, is_hv: np.ndarray,
+               dist_at_depart: np.ndarray, exit_dist: np.ndarray) -> _Rows:
+        return _Rows(np.concatenate([self.index, index]),
+                     np.concatenate([self.movement, movement]),
+                     np.concatenate([self.is_hv, is_hv]),
+                     np.concatenate([self.dist_at_depart, dist_at_depart]),
+                     np.concatenate([self.exit_dist, exit_dist]),
+                     np.concatenate([self.odometer, np.full(len(index), np.nan)]))

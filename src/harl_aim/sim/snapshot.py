@@ -69,9 +69,8 @@ class Snapshot:
         is first read: a controller that never reads them (the signals, `sumo-priority`) does
         not pay for them."""
         snap = object.__new__(cls)
-        for name, value in fields.items():
-            object.__setattr__(snap, name, value)
-        object.__setattr__(snap, "_geometry", geometry)
+        # straight into the instance dict: a frozen dataclass refuses setattr
+        snap.__dict__.update(fields, _geometry=geometry)
         return snap
 
     def __getattr__(self, name: str) -> Any:  # called only for attributes not set yet
