@@ -137,3 +137,38 @@ def test_time_space_and_occupancy_figures_name_their_lanes_and_points(monkeypatc
     numbers = {t.get_text() for t in where.texts}
     assert numbers == {str(i) for i in range(sc.conflicts.count)}  # every point labelled
     assert "a run" in when.get_title() and "number on the map" in when.get_ylabel()
+
+
+def test_a_collision_panel_with_the_papers_hundreds_goes_logarithmic_above_1(monkeypatch,
+                                                                              tmp_path):
+    """The paper's SAC has 688 collisions per hour: ours, at 0-10, must stay visible."""
+    from harl_aim.report import plots
+
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, out: figures.append(fig) or out)
+    results = {900.0: {"sac": [_metrics(0, 5)], "harl": [_metrics(7, 9)]}}
+    plot_bars(results, tmp_path / "b.png", "t",
+              paper={900.0: {"sac": {"collisions_per_hour": 688.0}}})
+    plot_bars(results, tmp_path / "c.png", "t")
+    logged, linear = figures[0].axes[0], figures[1].axes[0]
+    assert logged.get_yscale() == "symlog" and logged.get_ylim()[0] == 0
+    assert logged.get_ylim()[1] > 688 and "log above 1" in logged.get_ylabel()
+    assert linear.get_yscale() == "linear" and linear.get_ylim()[0] == 0
+
+
+def test_training_curves_say_which_runs_and_what_each_axis_is(monkeypatch, tmp_path):
+    from harl_aim.report import plots
+
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, out: figures.append(fig) or out)
+    rows = [{"epoch": e, "sim_time_s": 600.0 * e, "sim/collisions_per_h": 6.0 / e,
+             "sim/t_cross_s": 10.0 + e, "train/agent0/episode_reward": -100.0 + e}
+            for e in (1, 2)]
+    run = tmp_path / "sac-900"
+    run.mkdir()
+    (run / "train.csv").write_text(history_csv("sac", rows))
+    plot_training([run], tmp_path / "t.png")
+    (fig,) = figures
+    assert "sac-900" in fig._suptitle.get_text()
+    for ax in fig.axes:
+        assert ax.get_title() and ax.get_ylabel() and ax.get_xlabel() == "simulated hours trained"

@@ -55,19 +55,29 @@ def plot_training(runs: list[Path], out: Path) -> Path:
                          marker=".", label=f"{label} agent {a}")
         axes[1].plot(hours, [r["sim/collisions_per_h"] for r in rows], marker=".", label=label)
         axes[2].plot(hours, [r["sim/t_cross_s"] for r in rows], marker=".", label=label)
-    titles = ["return per CAV task", "collisions per hour (C)", "mean crossing time t_cross [s]"]
-    for ax, title in zip(axes, titles):
+    titles = [("return per CAV task", "return (log beyond ±100)"),
+              ("collisions per hour (C)", "C [1/h]"),
+              ("mean crossing time t_cross [s]", "t_cross [s]")]
+    for ax, (title, ylabel) in zip(axes, titles):
         ax.set_title(title)
         ax.set_xlabel("simulated hours trained")
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     axes[0].set_yscale("symlog", linthresh=100)
+    fig.suptitle("training episodes (stochastic policy), one point per epoch: "
+                 + ", ".join(str(Path(run).name) for run in runs))
     fig.tight_layout()
     return _save(fig, out)
 
 
 BAR_METRICS = (("collisions_per_hour", "C [1/h]"), ("t_cross_mean", "t_cross [s]"),
                ("fuel_ml_per_vehicle", "F [ml/veh]"))
+
+
+SYMLOG_ABOVE = 50.0
+"""A collision panel whose largest bar or mark is above this [1/h] gets a logarithmic axis
+above 1."""
 
 
 def plot_bars(results: dict[float, dict[str, list[dict]]], out: Path, title: str = "",
@@ -114,6 +124,12 @@ def plot_bars(results: dict[float, dict[str, list[dict]]], out: Path, title: str
                            linewidths=2, zorder=3, label="paper")
                 top = max(top, max(vs))
         ax.set_ylim(0, top * 1.08 if top > 0 else 1.0)  # 0 at the bottom, even when all are 0
+        if attr == "collisions_per_hour" and top > SYMLOG_ABOVE:
+            # the paper's single-level SAC has 185-996 per hour: on a linear axis it flattens
+            # every other bar; linear up to 1, logarithmic above, 0 still at the bottom
+            ax.set_yscale("symlog", linthresh=1.0)
+            ax.set_ylim(0, top * 1.5)
+            label = f"{label}, log above 1"
         ax.set_xticks(np.arange(len(flows)), [f"{f:g}" for f in flows])
         ax.set_xlabel("flow [veh/lane/h]")
         ax.set_ylabel(label)
