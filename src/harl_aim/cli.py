@@ -293,10 +293,15 @@ def _log(text: str, err: bool = False) -> None:
     print(text, file=sys.stderr if err else sys.stdout, flush=True)
 
 
-def _interrupted(exc: Exception) -> None:
+def _interrupted(exc: Exception | str) -> None:
+    """Ctrl-C: one line, exit 130, at once. What was complete is kept (atomic writes) and the
+    scratch is gone: the except and finally blocks on the way here have run. No exit handlers
+    and no interpreter shutdown: Ray's would wait on a cluster the runner has killed. (A fresh
+    clone's suite once saw a `train` that had printed this line end by SIGINT, -2, instead of
+    130; not reproduced in 7 more runs of that test. Exiting here leaves no shutdown for it.)"""
     print(f"harl-aim: {exc}", file=sys.stderr, flush=True)
     sys.stdout.flush()
-    os._exit(130)  # no exit handlers: Ray's would wait on the cluster the runner has killed
+    os._exit(130)
 
 
 def _cmd_scenario_build(ns: argparse.Namespace) -> None:
@@ -514,9 +519,8 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"harl-aim: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # what was complete is kept (atomic writes), nothing half-written
-        print("harl-aim: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt:
+        _interrupted("interrupted")
     except BrokenPipeError:  # `harl-aim ... | head`: the reader left; no traceback for that
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
