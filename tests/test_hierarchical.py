@@ -81,6 +81,25 @@ def test_roles_decision_times_and_outcomes(tmp_path):
         rollout.close()
 
 
+def _random_decision(core, twin, rng):
+    """Both levels of one decision with random actions, taken by `core` and by its `twin` fed
+    the same ones; core's command."""
+    for _level in range(2):
+        acts = {a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
+                for a, b in core.batches().items()}
+        assert twin.batches().keys() == acts.keys()
+        command, shadow = core.take(acts), twin.take(acts)
+    assert shadow is not None
+    return command
+
+
+def _step_both(rollout, twin, command):
+    """Step the rollout and advance the twin on the same snapshot: (outcomes, twin's)."""
+    out = rollout.step(*command)
+    collided = {int(k) for o in out.values() for k in o.vehicles[o.collided]}
+    return out, twin.advance(rollout.process.snap, collided)
+
+
 def test_safety_rewards_add_collision_and_waiting_costs(tmp_path):
     """The `safety` scheme earns what `paper` earns on the same decisions, plus -1000 per
     collision and a waiting cost that grows with the time waited (upper agents only)."""
@@ -96,14 +115,7 @@ def test_safety_rewards_add_collision_and_waiting_costs(tmp_path):
     waited = hits = 0
     try:
         while not rollout.done:
-            for _level in range(2):
-                acts = {a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
-                        for a, b in core.batches().items()}
-                assert paper.batches().keys() == acts.keys()
-                command, shadow = core.take(acts), paper.take(acts)
-            out = rollout.step(*command)
-            collided = {int(k) for o in out.values() for k in o.vehicles[o.collided]}
-            ref = paper.advance(core.snap, collided)
+            out, ref = _step_both(rollout, paper, _random_decision(core, paper, rng))
             for agent, o in out.items():
                 np.testing.assert_array_equal(o.vehicles, ref[agent].vehicles)
                 extra = o.reward - ref[agent].reward
@@ -115,7 +127,6 @@ def test_safety_rewards_add_collision_and_waiting_costs(tmp_path):
                     assert np.all(waiting >= -scheme.wait_cap * N_RATIO - 1e-9)
                     waited += int((waiting < 0).sum())
                 hits += int(o.collided.sum())
-            assert shadow is not None
         assert waited, "random actions stop some CAVs, and waiting costs"
         print(f"{waited} upper outcomes with a waiting cost, {hits} with a collision")
     finally:
@@ -136,16 +147,10 @@ def test_slots_rewards_charge_the_area_agents_for_an_unbooked_entry(tmp_path):
     charged = booked_entries = 0
     try:
         while not rollout.done:
-            for _level in range(2):
-                acts = {a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
-                        for a, b in core.batches().items()}
-                command = core.take(acts)
-                safety.take(acts)
+            command = _random_decision(core, safety, rng)
             in_area = core.snap.index[(core.zone == AREA) & ~core.snap.is_hv]
             clear = set(core.snap.index[core.table.status == ASSIGNED].tolist())
-            out = rollout.step(*command)
-            collided = {int(k) for o in out.values() for k in o.vehicles[o.collided]}
-            ref = safety.advance(core.snap, collided)
+            out, ref = _step_both(rollout, safety, command)
             entered = set(core.snap.index[core.zone == JUNCTION].tolist()) & set(in_area.tolist())
             unbooked = entered - clear
             booked_entries += len(entered & clear)
