@@ -10,7 +10,11 @@ before the stop line and ask again; granted CAVs follow their trajectory with th
 right-of-way checks off. Human drivers get a virtual traffic light: the signal of their link
 turns green only for a granted HV and back to red as soon as its front has crossed the line.
 HVs ask from standstill at the line, with an interval from a fast to a slow acceleration, since
-their driver model, not the controller, decides how fast they go.
+their driver model, not the controller, decides how fast they go; with `hv_request_distance`
+(`reservation`'s default) the front HV of a lane also asks as it approaches, with bounds on any
+driving from its state on, and a CAV then enters the junction only once every HV booked before
+it in its zones has left them: SUMO's driver yields inside the junction to a foe that entered
+first, and would otherwise stop in a zone the CAV is about to cross.
 """
 
 from __future__ import annotations
@@ -87,6 +91,9 @@ class AIMConfig:
                                  gt=0)
     hv_wait_distance: float = param(5.0, "an HV asks once its front is this close to the line "
                                     "and it is nearly stopped", "m", gt=0)
+    hv_request_distance: float = param(0.0, "an HV at the front of its lane also asks while "
+                                       "it approaches, once this close to the line (0: only "
+                                       "once it waits there)", "m", ge=0)
     zone_speed_floor: float = param(0.1, "speeds below this count as this when the time to "
                                     "leave or reach a zone is estimated", "m/s", gt=0)
     follower_headway: float = param(1.5, "a vehicle granted behind another of its group reaches "
@@ -129,11 +136,16 @@ class ConflictSchedule:
         self.intervals: list[list[tuple[float, float, int]]] = [[] for _ in range(n_slots)]
 
     def is_free(self, slots: np.ndarray, start: np.ndarray, end: np.ndarray,
-                ignore: frozenset[int] = frozenset()) -> bool:
-        """No interval in `slots`, of a vehicle not in `ignore`, overlaps the one given."""
+                ignore: frozenset[int] = frozenset(), entry: float = np.inf,
+                drivers: np.ndarray | None = None) -> bool:
+        """No interval in `slots`, of a vehicle not in `ignore`, overlaps the one given. Against
+        the intervals of `drivers` (True by vehicle) the one given starts at `entry` at the
+        latest: a CAV asking with its line time there enters the junction only once every
+        human driver booked before it in one of its zones has left that zone."""
         for z, a, b in zip(slots.tolist(), start.tolist(), end.tolist()):
             for s, e, owner in self.intervals[z]:
-                if s < b and a < e and owner not in ignore:
+                first = min(a, entry) if drivers is not None and drivers[owner] else a
+                if s < b and first < e and owner not in ignore:
                     return False
         return True
 
@@ -301,6 +313,9 @@ class AIMController(Controller):
         self._done = np.zeros(n, dtype=bool)
         self._sent: str | None = None
         self.schedule = ConflictSchedule(self.n_slots)
+        self._moving_hvs = self.hv_light and cfg.hv_request_distance > 0
+        """HVs may be granted while they approach: a CAV then enters the junction only once the
+        HVs booked in its zones before it have left them (`ConflictSchedule.is_free`)."""
 
     def describe(self, vehicle: int, time: float) -> str:
         booking = self.bookings.get(vehicle)
@@ -379,6 +394,12 @@ class AIMController(Controller):
         line_fast = now + float(travel_time(dist, speed, max(v_cruise, speed), vehicles.accel,
                                             cfg.decel))
         line_slow = now + float(travel_time(dist, speed, v_cruise, cfg.hv_slow_accel, cfg.decel))
+        if after is None and not self._hv_waits(dist, speed):
+            # an HV asking on its approach: any driving from its state on, as the per-step check
+            # keeps it (`_bounds`)
+            start, end = self._bounds(movement, dist, speed, now)
+            return Request(k, self.own[movement], self.foe[movement], start, end, line_fast,
+                           line_slow, False)
         if after is not None:
             line_fast = max(line_fast, after.line_fast + cfg.follower_headway)
             line_slow = max(line_slow, after.line_slow
@@ -389,6 +410,10 @@ class AIMController(Controller):
         start, end = self._no_headway(movement, start, end)
         return Request(k, self.own[movement], self.foe[movement], start, end, line_fast,
                        line_slow, False)
+
+    def _hv_waits(self, dist: float, speed: float) -> bool:
+        """Whether an HV waits at the line: its front close to it, nearly stopped."""
+        return dist <= self.config.hv_wait_distance and speed < HV_WAITING_SPEED_M_S
 
     def _can_stop(self, dist: float, speed: float) -> bool:
         """Whether a CAV can still stop before the line at its top braking."""
@@ -465,8 +490,10 @@ class AIMController(Controller):
                 # a follower's bounds hold only behind its predecessor's booking
                 lost = after >= 0 and after not in self.bookings and after in rows \
                     and snap.dist_to_stop[rows[after]] > -LINE_EPS_M
+                entry = self._entry(rows[vid], snap) \
+                    if check and self._moving_hvs and self.bookings[vid].exact else np.inf
                 if lost or not schedule.is_free(foe[live], start[live], end[live],
-                                                self._yielding_to(m)):
+                                                self._yielding_to(m), entry, demand.is_hv):
                     if check:
                         del self.bookings[vid]
                         self.granted_at[vid] = np.nan
@@ -475,6 +502,14 @@ class AIMController(Controller):
                     self.overlaps += 1
                 schedule.reserve(vid, own[live], start[live], end[live])
         self.schedule = schedule
+
+    def _entry(self, row: int, snap: Snapshot) -> float:
+        """When a granted CAV before the line enters the junction on its trajectory, less the
+        margin [s]."""
+        cfg, m = self.config, int(snap.movement[row])
+        return snap.time - cfg.margin + float(travel_time(
+            float(snap.dist_to_stop[row]), float(snap.speed[row]), float(self.v_cruise[m]),
+            cfg.accel, cfg.decel))
 
     def _book_hvs(self, snap: Snapshot) -> None:
         """Without lights: book every HV within the request distance afresh from its state, on
@@ -562,8 +597,8 @@ class AIMController(Controller):
             is_hv = demand.is_hv[k[row]]
             if is_hv and not self.hv_light:
                 continue  # booked as it comes (`_book_hvs`), never asks
-            ready = (d[row] <= cfg.hv_wait_distance and v[row] < HV_WAITING_SPEED_M_S) if is_hv \
-                else d[row] <= cfg.request_distance
+            ready = (d[row] <= cfg.hv_request_distance or self._hv_waits(d[row], v[row])) \
+                if is_hv else d[row] <= cfg.request_distance
             if ready:
                 asking.append(row)
                 if np.isnan(self.first_asked[k[row]]):
@@ -587,8 +622,11 @@ class AIMController(Controller):
                     break  # a CAV that could not stop if its booking were cancelled
                 req = self.request(int(k[r]), int(m[r]), float(d[r]), float(v[r]), now,
                                    requests[-1] if j else None)
+                entry = req.line_fast - cfg.margin if req.exact and self._moving_hvs \
+                    else np.inf
                 if not self.schedule.is_free(req.foe, req.start, req.end,
-                                             self._yielding_to(int(m[r]))):
+                                             self._yielding_to(int(m[r])), entry,
+                                             demand.is_hv):
                     break
                 requests.append(req)
             if requests:

@@ -14,7 +14,8 @@ of `control/aim.py` then decides what a CAV may do with it:
 - a CAV without a slot gets the policy's speed as long as it can still stop before the line,
   and otherwise the strongest speed that can (the core's `hold`);
 - HVs (`--set shield.hvs=...`): by default (`lights`) they wait for a slot behind a virtual
-  traffic light, as under `reservation`, so every vehicle crosses on a slot; with
+  traffic light, as under `reservation` (asking as they approach), so every vehicle crosses
+  on a slot; with
   `right-of-way` they drive by SUMO's right of way on the net without a signal, as under
   `harl`, and are booked as they come: the path of one that may have to wait at the line
   counts as occupied from its earliest arrival on while it is before the line (the H-AIM
@@ -36,6 +37,7 @@ from harl_aim.config import param
 from harl_aim.control.aim import AIMConfig, AIMController
 from harl_aim.control.base import NO_COMMAND, Command, register_controller
 from harl_aim.control.learned import LearnedController
+from harl_aim.control.reservation import HV_REQUEST_DISTANCE_M
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.sim.snapshot import Snapshot
@@ -52,6 +54,10 @@ class ShieldConfig(AIMConfig):
     request_distance: float = param(CONTROL_ZONE_M, "CAVs ask for a reservation from this "
                                     "distance to the stop line (default: the policy's whole "
                                     "control zone)", "m", gt=0)
+    hv_request_distance: float = param(HV_REQUEST_DISTANCE_M, "with lights: an HV at the "
+                                       "front of its lane asks as it approaches, once this "
+                                       "close to the line, as under reservation (0: only once "
+                                       "it waits there)", "m", ge=0)
     hvs: str = param("lights", "how HVs cross: 'lights' (a virtual traffic light, as under "
                      "reservation) or 'right-of-way' (SUMO's priority rules, as under harl)",
                      choices=HV_MODES)
