@@ -30,10 +30,27 @@ def test_schedule_conflict_check():
     assert not sched.is_free(np.array([1, 2]), np.array([0.0, 12.5]), np.array([1.0, 12.6]))
 
 
-def _snap(t, index, movement, dist, speed):
+def test_a_cav_enters_only_once_the_drivers_booked_before_it_have_left():
+    """Against a human driver's interval a request starts at its entry into the junction: a
+    CAV that would be in the junction while an HV is in one of its zones is refused there,
+    even though the two would pass that zone at different times; a CAV's interval is not."""
+    drivers = np.array([False, True])
+    sched = ConflictSchedule(1)
+    sched.reserve(1, np.array([0]), np.array([10.0]), np.array([12.0]))  # an HV's
+    zone, start, end = np.array([0]), np.array([12.5]), np.array([13.0])
+    assert sched.is_free(zone, start, end)  # no rule: the intervals do not overlap
+    assert not sched.is_free(zone, start, end, entry=11.0, drivers=drivers)  # enters at 11
+    assert sched.is_free(zone, start, end, entry=12.0, drivers=drivers)  # once it has left
+    cav = ConflictSchedule(1)
+    cav.reserve(0, np.array([0]), np.array([10.0]), np.array([12.0]))  # a CAV's
+    assert cav.is_free(zone, start, end, entry=11.0, drivers=drivers)
+
+
+def _snap(t, index, movement, dist, speed, is_hv=None):
     n = len(index)
     z = np.zeros(n)
-    return Snapshot(t, np.array(index), np.zeros(n, bool), np.array(movement), np.zeros((n, 2)),
+    is_hv = np.zeros(n, bool) if is_hv is None else np.array(is_hv)
+    return Snapshot(t, np.array(index), is_hv, np.array(movement), np.zeros((n, 2)),
                     np.array(speed, float), z, np.zeros(n, np.int64), np.array(dist, float),
                     z, np.zeros(0, np.int64), np.zeros(0, np.int64), (), 0)
 
@@ -111,3 +128,26 @@ def test_platoon_forming_without_a_simulation(tmp_path):
     lane = ctrl.lane_of_movement[short.movement]
     order = np.lexsort((short.dist_to_stop, lane))
     assert ctrl._group(0, short, lane, order, np.zeros(3, bool)) == [0, 1]
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize(("method", "on_approach"), [("fcfs-vtl", False),
+                                                      ("reservation", True)])
+def test_the_front_hv_asks_on_its_approach_under_reservation(tmp_path, method, on_approach):
+    """An HV alone on its lane, 50 m out at 12 m/s: `reservation` grants it on its approach
+    (its driver never brakes for the light); `fcfs-vtl` (the paper's) waits until it stands
+    at the line. `--set aim.hv_request_distance=0` gives `reservation` the paper's rule."""
+    demand = Demand(depart=np.zeros(1), movement=np.array([1]), is_hv=np.ones(1, bool))
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)
+    links = np.array([m.index for m in sc.net_signalized.movements])
+    for settings, granted in (({}, on_approach), ({"aim": {"hv_request_distance": 0}}, False)):
+        ctrl = make_controller(method, settings=settings)
+        ctrl.reset(sc, links)
+        ctrl.act(_snap(1.0, [0], [1], [50.0], [12.0], [True]))
+        assert (not np.isnan(ctrl.granted_at[0])) == granted
+        far = make_controller(method, settings=settings)  # beyond the distance: not yet
+        far.reset(sc, links)
+        far.act(_snap(1.0, [0], [1], [100.0], [12.0], [True]))
+        assert np.isnan(far.granted_at[0])
+        ctrl.act(_snap(2.0, [0], [1], [1.0], [0.0], [True]))  # standing at the line: asks
+        assert not np.isnan(ctrl.granted_at[0])
