@@ -30,20 +30,29 @@ def test_schedule_conflict_check():
     assert not sched.is_free(np.array([1, 2]), np.array([0.0, 12.5]), np.array([1.0, 12.6]))
 
 
-def test_a_cav_enters_only_once_the_drivers_booked_before_it_have_left():
-    """Against a human driver's interval a request starts at its entry into the junction: a
-    CAV that would be in the junction while an HV is in one of its zones is refused there,
-    even though the two would pass that zone at different times; a CAV's interval is not."""
-    drivers = np.array([False, True])
-    sched = ConflictSchedule(1)
-    sched.reserve(1, np.array([0]), np.array([10.0]), np.array([12.0]))  # an HV's
+def test_with_a_human_driver_the_second_through_a_zone_enters_once_the_first_has_left():
+    """The entry rule: in a pair with an HV, each interval counts from the vehicle's entry into
+    the junction, so the second to pass a shared zone may enter only once the first has left
+    it, even where the two would pass the zone at different times; two CAVs are checked on
+    their zone intervals alone, and without `drivers` the rule is off."""
+    drivers = np.array([False, True, False])  # vehicle 1 is an HV
     zone, start, end = np.array([0]), np.array([12.5]), np.array([13.0])
-    assert sched.is_free(zone, start, end)  # no rule: the intervals do not overlap
-    assert not sched.is_free(zone, start, end, entry=11.0, drivers=drivers)  # enters at 11
-    assert sched.is_free(zone, start, end, entry=12.0, drivers=drivers)  # once it has left
-    cav = ConflictSchedule(1)
-    cav.reserve(0, np.array([0]), np.array([10.0]), np.array([12.0]))  # a CAV's
-    assert cav.is_free(zone, start, end, entry=11.0, drivers=drivers)
+    hv = ConflictSchedule(1, drivers)
+    hv.reserve(1, zone, np.array([10.0]), np.array([12.0]), entry=9.0)  # the HV passes first
+    assert not hv.is_free(zone, start, end, vehicle=0, entry=11.0)  # a CAV in before 12
+    assert hv.is_free(zone, start, end, vehicle=0, entry=12.0)  # once it has left
+    cav = ConflictSchedule(1, drivers)
+    cav.reserve(2, zone, np.array([10.0]), np.array([12.0]), entry=9.0)  # a CAV passes first
+    assert cav.is_free(zone, start, end, vehicle=0, entry=11.0)  # two CAVs: zones alone
+    assert not cav.is_free(zone, start, end, vehicle=1, entry=11.0)  # an HV in before 12
+    early = (zone, np.array([7.0]), np.array([8.0]))  # an HV through the zone before the CAV
+    assert cav.is_free(*early, vehicle=1, entry=6.0)  # ... and into the junction first
+    long_way = ConflictSchedule(1, drivers)
+    long_way.reserve(2, zone, np.array([10.0]), np.array([12.0]), entry=5.0)  # in at 5
+    assert not long_way.is_free(*early, vehicle=1, entry=6.0)  # the CAV would be in first
+    off = ConflictSchedule(1)
+    off.reserve(1, zone, np.array([10.0]), np.array([12.0]), entry=9.0)
+    assert off.is_free(zone, start, end, vehicle=0, entry=11.0)
 
 
 def _snap(t, index, movement, dist, speed, is_hv=None):

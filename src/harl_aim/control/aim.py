@@ -12,9 +12,9 @@ turns green only for a granted HV and back to red as soon as its front has cross
 HVs ask from standstill at the line, with an interval from a fast to a slow acceleration, since
 their driver model, not the controller, decides how fast they go; with `hv_request_distance`
 (`reservation`'s default) the front HV of a lane also asks as it approaches, with bounds on any
-driving from its state on, and a CAV then enters the junction only once every HV booked before
-it in its zones has left them: SUMO's driver yields inside the junction to a foe that entered
-first, and would otherwise stop in a zone the CAV is about to cross.
+driving from its state on, and in every pair with an HV the second to pass a shared zone enters
+the junction only once the first has left it: SUMO's driver yields inside the junction to a foe
+that entered first, and would otherwise brake in a zone the other is about to cross.
 """
 
 from __future__ import annotations
@@ -132,25 +132,37 @@ class ConflictSchedule:
     per movement: vehicles of the same movement follow each other through it and may overlap
     there, so a booking is checked against the other movement's slot and goes into its own."""
 
-    def __init__(self, n_slots: int) -> None:
+    def __init__(self, n_slots: int, drivers: np.ndarray | None = None) -> None:
         self.intervals: list[list[tuple[float, float, int]]] = [[] for _ in range(n_slots)]
+        self.drivers = drivers
+        """True by vehicle for the human drivers, or None: the entry rule (`is_free`) is off."""
+        self.entries: dict[int, float] = {}
+        """Per vehicle with intervals: its earliest entry into the junction, less the margin [s]
+        (-inf once inside)."""
 
     def is_free(self, slots: np.ndarray, start: np.ndarray, end: np.ndarray,
-                ignore: frozenset[int] = frozenset(), entry: float = np.inf,
-                drivers: np.ndarray | None = None) -> bool:
-        """No interval in `slots`, of a vehicle not in `ignore`, overlaps the one given. Against
-        the intervals of `drivers` (True by vehicle) the one given starts at `entry` at the
-        latest: a CAV asking with its line time there enters the junction only once every
-        human driver booked before it in one of its zones has left that zone."""
+                ignore: frozenset[int] = frozenset(), vehicle: int = -1,
+                entry: float = np.inf) -> bool:
+        """No interval in `slots`, of a vehicle not in `ignore`, overlaps the one given (of
+        `vehicle`, which enters the junction at `entry` at the earliest). With `drivers`, a pair
+        in which either vehicle is a human driver is checked from each one's entry on: the
+        second to pass a zone they share enters the junction only once the first has left it.
+        SUMO's driver yields inside the junction to a foe that entered first, so it would
+        otherwise brake in a zone that the other is about to cross."""
+        human = self.drivers is not None and vehicle >= 0 and bool(self.drivers[vehicle])
         for z, a, b in zip(slots.tolist(), start.tolist(), end.tolist()):
             for s, e, owner in self.intervals[z]:
-                first = min(a, entry) if drivers is not None and drivers[owner] else a
-                if s < b and first < e and owner not in ignore:
+                if owner in ignore:
+                    continue
+                if self.drivers is not None and (human or self.drivers[owner]):
+                    s, a = min(s, self.entries[owner]), min(a, entry)
+                if s < b and a < e:
                     return False
         return True
 
     def reserve(self, vehicle: int, slots: np.ndarray, start: np.ndarray,
-                end: np.ndarray) -> None:
+                end: np.ndarray, entry: float = np.inf) -> None:
+        self.entries[vehicle] = entry
         for z, a, b in zip(slots.tolist(), start.tolist(), end.tolist()):
             if b > -np.inf:  # (-inf: nothing booked there)
                 self.intervals[z].append((a, b, vehicle))
@@ -312,10 +324,10 @@ class AIMController(Controller):
         self._next_ask = np.zeros(n)
         self._done = np.zeros(n, dtype=bool)
         self._sent: str | None = None
-        self.schedule = ConflictSchedule(self.n_slots)
         self._moving_hvs = self.hv_light and cfg.hv_request_distance > 0
-        """HVs may be granted while they approach: a CAV then enters the junction only once the
-        HVs booked in its zones before it have left them (`ConflictSchedule.is_free`)."""
+        """HVs may be granted while they approach: the schedule then keeps the entry rule
+        (`ConflictSchedule.is_free`)."""
+        self.schedule = self._new_schedule()
 
     def describe(self, vehicle: int, time: float) -> str:
         booking = self.bookings.get(vehicle)
@@ -480,7 +492,7 @@ class AIMController(Controller):
                 cancellable = d > -LINE_EPS_M and self._can_stop(d, v)
             (soft if cancellable else firm).append((booking.order, vid, booking.start,
                                                     booking.end))
-        schedule = ConflictSchedule(self.n_slots)
+        schedule = self._new_schedule()
         for group, check in ((firm, False), (soft, True)):
             for _, vid, start, end in sorted(group):
                 m = int(snap.movement[rows[vid]])
@@ -490,26 +502,36 @@ class AIMController(Controller):
                 # a follower's bounds hold only behind its predecessor's booking
                 lost = after >= 0 and after not in self.bookings and after in rows \
                     and snap.dist_to_stop[rows[after]] > -LINE_EPS_M
-                entry = self._entry(rows[vid], snap) \
-                    if check and self._moving_hvs and self.bookings[vid].exact else np.inf
+                entry = self._entry(rows[vid], snap, self.bookings[vid].exact)
                 if lost or not schedule.is_free(foe[live], start[live], end[live],
-                                                self._yielding_to(m), entry, demand.is_hv):
+                                                self._yielding_to(m), vid, entry):
                     if check:
                         del self.bookings[vid]
                         self.granted_at[vid] = np.nan
                         self.cancelled[vid] += 1
                         continue
                     self.overlaps += 1
-                schedule.reserve(vid, own[live], start[live], end[live])
+                schedule.reserve(vid, own[live], start[live], end[live], entry)
         self.schedule = schedule
 
-    def _entry(self, row: int, snap: Snapshot) -> float:
-        """When a granted CAV before the line enters the junction on its trajectory, less the
-        margin [s]."""
+    def _new_schedule(self) -> ConflictSchedule:
+        """An empty schedule, with the entry rule where HVs may be granted on their approach."""
+        return ConflictSchedule(self.n_slots,
+                                self.scenario.demand.is_hv if self._moving_hvs else None)
+
+    def _entry(self, row: int, snap: Snapshot, exact: bool) -> float:
+        """The earliest time a booked vehicle enters the junction, less the margin [s]: on its
+        trajectory (`exact`) or at the top acceleration; -inf once its front is past the line."""
         cfg, m = self.config, int(snap.movement[row])
-        return snap.time - cfg.margin + float(travel_time(
-            float(snap.dist_to_stop[row]), float(snap.speed[row]), float(self.v_cruise[m]),
-            cfg.accel, cfg.decel))
+        d, v = float(snap.dist_to_stop[row]), float(snap.speed[row])
+        if d <= -LINE_EPS_M:
+            return -np.inf
+        v_cruise = float(self.v_cruise[m])
+        if exact:
+            t = travel_time(d, v, v_cruise, cfg.accel, cfg.decel)
+        else:
+            t = travel_time(d, v, max(v_cruise, v), self.scenario.vehicles.accel, cfg.decel)
+        return snap.time - cfg.margin + float(t)
 
     def _book_hvs(self, snap: Snapshot) -> None:
         """Without lights: book every HV within the request distance afresh from its state, on
@@ -622,17 +644,16 @@ class AIMController(Controller):
                     break  # a CAV that could not stop if its booking were cancelled
                 req = self.request(int(k[r]), int(m[r]), float(d[r]), float(v[r]), now,
                                    requests[-1] if j else None)
-                entry = req.line_fast - cfg.margin if req.exact and self._moving_hvs \
-                    else np.inf
                 if not self.schedule.is_free(req.foe, req.start, req.end,
-                                             self._yielding_to(int(m[r])), entry,
-                                             demand.is_hv):
+                                             self._yielding_to(int(m[r])), req.vehicle,
+                                             req.line_fast - cfg.margin):
                     break
                 requests.append(req)
             if requests:
                 after = -1
                 for req in requests:
-                    self.schedule.reserve(req.vehicle, req.own, req.start, req.end)
+                    self.schedule.reserve(req.vehicle, req.own, req.start, req.end,
+                                          req.line_fast - cfg.margin)
                     self.bookings[req.vehicle] = Booking(self._order, req.exact, req.start,
                                                          req.end, now, len(requests), after)
                     after = req.vehicle
