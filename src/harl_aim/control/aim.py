@@ -96,6 +96,9 @@ class AIMConfig:
                                        "once it waits there)", "m", ge=0)
     zone_speed_floor: float = param(0.1, "speeds below this count as this when the time to "
                                     "leave or reach a zone is estimated", "m/s", gt=0)
+    max_wait: float = param(0.0, "a request refused for this long holds back every later "
+                            "request that conflicts with it until it is granted (0: never)", "s",
+                            ge=0)
     follower_headway: float = param(1.5, "a vehicle granted behind another of its group reaches "
                                     "each place at least this much later", "s", ge=0)
 
@@ -628,43 +631,59 @@ class AIMController(Controller):
 
         asking.sort(key=lambda r: self.first_asked[k[r]])
         waiting_movements: list[int] = []
+        starving: list[int] = []
+        """Movements of the requests refused for `max_wait` or longer: no later request that
+        conflicts with one of them is granted before it."""
         for row in asking:
-            vid = int(k[row])
-            if self._next_ask[vid] > now + TIME_EPS_S:
-                waiting_movements.append(int(m[row]))
+            vid, mv = int(k[row]), int(m[row])
+            starved = cfg.max_wait > 0 and now - self.first_asked[vid] >= cfg.max_wait
+            if self._grant(row, snap, lane, order, granted, waiting_movements, starving):
                 continue
-            if self.strict_fcfs and any(self.conflicting[m[row], w] or m[row] == w
-                                        for w in waiting_movements):
-                waiting_movements.append(int(m[row]))
-                continue
-            group = self._group(row, snap, lane, order, granted)
-            requests: list[Request] = []
-            for j, r in enumerate(group):
-                if not demand.is_hv[k[r]] and not self._can_stop(float(d[r]), float(v[r])):
-                    break  # a CAV that could not stop if its booking were cancelled
-                req = self.request(int(k[r]), int(m[r]), float(d[r]), float(v[r]), now,
-                                   requests[-1] if j else None)
-                if not self.schedule.is_free(req.foe, req.start, req.end,
-                                             self._yielding_to(int(m[r])), req.vehicle,
-                                             req.line_fast - cfg.margin):
-                    break
-                requests.append(req)
-            if requests:
-                after = -1
-                for req in requests:
-                    self.schedule.reserve(req.vehicle, req.own, req.start, req.end,
-                                          req.line_fast - cfg.margin)
-                    self.bookings[req.vehicle] = Booking(self._order, req.exact, req.start,
-                                                         req.end, now, len(requests), after)
-                    after = req.vehicle
-                    self._order += 1
-                    self.granted_at[req.vehicle] = now
-                    self.group_size[req.vehicle] = len(requests)
-                granted[group[:len(requests)]] = True
-            else:
-                self._next_ask[vid] = now + cfg.request_period
-                waiting_movements.append(int(m[row]))
+            waiting_movements.append(mv)
+            if starved:
+                starving.append(mv)
         return self._commands(snap, granted)
+
+    def _grant(self, row: int, snap: Snapshot, lane: np.ndarray, order: np.ndarray,
+               granted: np.ndarray, waiting_movements: list[int], starving: list[int]) -> bool:
+        """Ask for the lane front in `row` (and its group); True if granted."""
+        cfg, now, demand = self.config, snap.time, self.scenario.demand
+        k, m, d, v = snap.index, snap.movement, snap.dist_to_stop, snap.speed
+        vid, mv = int(k[row]), int(m[row])
+        if any(self.conflicting[mv, w] for w in starving):
+            return False  # it would pass a request that has waited too long
+        if self._next_ask[vid] > now + TIME_EPS_S:
+            return False
+        if self.strict_fcfs and any(self.conflicting[mv, w] or mv == w
+                                    for w in waiting_movements):
+            return False
+        group = self._group(row, snap, lane, order, granted)
+        requests: list[Request] = []
+        for j, r in enumerate(group):
+            if not demand.is_hv[k[r]] and not self._can_stop(float(d[r]), float(v[r])):
+                break  # a CAV that could not stop if its booking were cancelled
+            req = self.request(int(k[r]), int(m[r]), float(d[r]), float(v[r]), now,
+                               requests[-1] if j else None)
+            if not self.schedule.is_free(req.foe, req.start, req.end,
+                                         self._yielding_to(int(m[r])), req.vehicle,
+                                         req.line_fast - cfg.margin):
+                break
+            requests.append(req)
+        if not requests:
+            self._next_ask[vid] = now + cfg.request_period
+            return False
+        after = -1
+        for req in requests:
+            self.schedule.reserve(req.vehicle, req.own, req.start, req.end,
+                                  req.line_fast - cfg.margin)
+            self.bookings[req.vehicle] = Booking(self._order, req.exact, req.start, req.end,
+                                                 now, len(requests), after)
+            after = req.vehicle
+            self._order += 1
+            self.granted_at[req.vehicle] = now
+            self.group_size[req.vehicle] = len(requests)
+        granted[group[:len(requests)]] = True
+        return True
 
     def _group(self, row: int, snap: Snapshot, lane: np.ndarray, order: np.ndarray,
                granted: np.ndarray) -> list[int]:
