@@ -91,6 +91,29 @@ def test_strict_fcfs_holds_a_later_conflicting_request(tmp_path, method, later_g
 
 
 @pytest.mark.sumo
+@pytest.mark.parametrize(("max_wait", "later_granted"), [(0.0, True), (30.0, False)])
+def test_a_request_refused_for_max_wait_holds_back_later_conflicting_ones(tmp_path, max_wait,
+                                                                         later_granted):
+    """The case above under `reservation`, with CAV 0 refused since t = 1 s: at 31.5 s the
+    later, crossing request of CAV 1 fits, and is granted only while no `max_wait` is set."""
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
+    probe = make_controller("reservation")
+    probe.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
+    zones = [set(probe.zones.of_movement(m.index)[0].tolist()) for m in sc.net.movements]
+    blocker = next(m for m in range(len(zones)) if zones[m] & zones[1] and not zones[m] & zones[5])
+    demand = Demand(depart=np.zeros(3), movement=np.array([1, 5, blocker]),
+                    is_hv=np.zeros(3, bool))
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)
+    ctrl = make_controller("reservation", settings={"aim": {"max_wait": max_wait}})
+    ctrl.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
+    ctrl.act(_snap(1.0, [0, 2], [1, blocker], [50.0, -0.5], [15.0, 0.0]))  # 0 asks, refused
+    assert np.isnan(ctrl.granted_at[0])
+    ctrl.act(_snap(31.5, [0, 1, 2], [1, 5, blocker], [50.0, 50.0, -0.5], [15.0, 15.0, 0.0]))
+    assert np.isnan(ctrl.granted_at[0])
+    assert (not np.isnan(ctrl.granted_at[1])) == later_granted
+
+
+@pytest.mark.sumo
 @pytest.mark.parametrize("method", ["fcfs-vtl", "fcfs-vtl-platoon", "reservation"])
 def test_no_vehicle_enters_without_a_grant_and_none_collides(run_controller, method):
     _, ctrl, rec, entered = run_controller(method, hv_share=0.5)
