@@ -23,21 +23,11 @@ driver at the top speed (15 m/s) begins to brake for a red light, its desired ga
 s0 + vT + v^2 / (2 sqrt(ab)) = 2 + 15 x 1.5 + 225 / 5 = 69.5 m (docs/design.md)."""
 
 
-MAX_WAIT_S = 30.0
-"""A request refused for this long [s] holds back the later requests that conflict with it
-(docs/design.md, "No request waits for ever"): Dresner and Stone's FCFS grants any request that
-fits, so a lane front with a wide interval (an HV at the line, a left turn) can be passed by
-the approaching traffic again and again."""
-
-
 @dataclass(frozen=True)
 class ReservationConfig(AIMConfig):
     hv_request_distance: float = param(HV_REQUEST_DISTANCE_M, "an HV at the front of its lane "
                                        "asks as it approaches, once this close to the line "
                                        "(0: only once it waits there)", "m", ge=0)
-    max_wait: float = param(MAX_WAIT_S, "a request refused for this long holds back every "
-                            "later request that conflicts with it until it is granted (0: "
-                            "never)", "s", ge=0)
 
 
 @register_controller("reservation")
