@@ -64,25 +64,32 @@ def _snap(t, index, movement, dist, speed, is_hv=None):
                     z, np.zeros(0, np.int64), np.zeros(0, np.int64), (), 0)
 
 
-@pytest.mark.sumo
-@pytest.mark.parametrize(("method", "later_granted"), [("fcfs-vtl", False),
-                                                        ("reservation", True)])
-def test_strict_fcfs_holds_a_later_conflicting_request(tmp_path, method, later_granted):
-    """CAV 0 (south, straight) asked first but its conflict points are taken; CAV 1 (east,
-    straight, crossing it) asks later and would fit. FCFS makes it wait; Dresner-Stone not."""
+def _blocked_first_request(tmp_path, method, settings=None):
+    """CAV 0 (south, straight) and CAV 1 (east, straight, crossing it), and vehicle 2 standing
+    just past the line on a movement that crosses 0's but not 1's: it entered without a grant,
+    so it is booked where it may still go, and cannot give that up. Returns the controller
+    after CAV 0 has asked first, at t = 1 s, and the blocker's movement."""
     sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
     probe = make_controller(method)
     probe.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
     zones = [set(probe.zones.of_movement(m.index)[0].tolist()) for m in sc.net.movements]
-    # vehicle 2 stands just past the line on a movement that crosses 1 but not 5: it entered
-    # without a grant, so it is booked where it may still go, and cannot give that up
     blocker = next(m for m in range(len(zones)) if zones[m] & zones[1] and not zones[m] & zones[5])
     demand = Demand(depart=np.zeros(3), movement=np.array([1, 5, blocker]),
                     is_hv=np.zeros(3, bool))
     sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)
-    ctrl = make_controller(method)
+    ctrl = make_controller(method, settings=settings)
     ctrl.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
     ctrl.act(_snap(1.0, [0, 2], [1, blocker], [50.0, -0.5], [15.0, 0.0]))  # 0 asks first
+    return ctrl, blocker
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize(("method", "later_granted"), [("fcfs-vtl", False),
+                                                        ("reservation", True)])
+def test_strict_fcfs_holds_a_later_conflicting_request(tmp_path, method, later_granted):
+    """CAV 0 asked first but its conflict points are taken; CAV 1 asks later and would fit.
+    FCFS makes it wait; Dresner-Stone not."""
+    ctrl, blocker = _blocked_first_request(tmp_path, method)
     assert ctrl.unbooked_entries[2]
     assert np.isnan(ctrl.granted_at[0])
     ctrl.act(_snap(1.1, [0, 1, 2], [1, 5, blocker], [48.5, 50.0, -0.5], [15.0, 15.0, 0.0]))
@@ -96,17 +103,8 @@ def test_a_request_refused_for_max_wait_holds_back_later_conflicting_ones(tmp_pa
                                                                          later_granted):
     """The case above under `reservation`, with CAV 0 refused since t = 1 s: at 31.5 s the
     later, crossing request of CAV 1 fits, and is granted only while no `max_wait` is set."""
-    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
-    probe = make_controller("reservation")
-    probe.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
-    zones = [set(probe.zones.of_movement(m.index)[0].tolist()) for m in sc.net.movements]
-    blocker = next(m for m in range(len(zones)) if zones[m] & zones[1] and not zones[m] & zones[5])
-    demand = Demand(depart=np.zeros(3), movement=np.array([1, 5, blocker]),
-                    is_hv=np.zeros(3, bool))
-    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)
-    ctrl = make_controller("reservation", settings={"aim": {"max_wait": max_wait}})
-    ctrl.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
-    ctrl.act(_snap(1.0, [0, 2], [1, blocker], [50.0, -0.5], [15.0, 0.0]))  # 0 asks, refused
+    ctrl, blocker = _blocked_first_request(tmp_path, "reservation",
+                                           {"aim": {"max_wait": max_wait}})
     assert np.isnan(ctrl.granted_at[0])
     ctrl.act(_snap(31.5, [0, 1, 2], [1, 5, blocker], [50.0, 50.0, -0.5], [15.0, 15.0, 0.0]))
     assert np.isnan(ctrl.granted_at[0])
