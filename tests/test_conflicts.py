@@ -129,3 +129,24 @@ def test_zones_are_exactly_where_paths_come_closer_than_the_clearance(default_sc
         # away from the clearance, where 25 cm sampling and 2 cm sampling could disagree
         if abs(gap - CLEARANCE_M) > 0.05:
             assert shares[i, j] == (gap < CLEARANCE_M), (i, j, gap)
+
+
+def test_shared_stretches_end_where_paths_from_one_lane_part(default_scenario):
+    """Two movements from the same entrance lane share their path's start: the stretch ends
+    exactly where the first's path gets `clearance` away from the second's (brute force at
+    2 cm), inside the junction; every pair from different lanes has none."""
+    from harl_aim.scenario.conflicts import shared_stretches
+
+    net = default_scenario.net
+    stretch = shared_stretches(net, CLEARANCE_M)
+    ms = net.movements
+    for i, j in itertools.permutations(range(len(ms)), 2):
+        if ms[i].from_lane != ms[j].from_lane:
+            assert np.isnan(stretch[i, j])
+            continue
+        points, dists = net.movement_path(ms[i])
+        assert 0 < stretch[i, j] < dists[-1]
+        other = _dense(net.movement_path(ms[j])[0])
+        for d, near in ((stretch[i, j] - 0.3, True), (stretch[i, j] + 0.3, False)):
+            at = np.array([np.interp(d, dists, points[:, 0]), np.interp(d, dists, points[:, 1])])
+            assert (np.linalg.norm(other - at, axis=1).min() < CLEARANCE_M) == near, (i, j, d)

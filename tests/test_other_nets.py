@@ -38,18 +38,16 @@ RULE_BASED = ("fixed-time", "lqf", "fcfs-vtl", "fcfs-vtl-platoon", "reservation"
               "sumo-priority")
 
 
-STUCK = pytest.mark.xfail(strict=True, reason="known, open: on the 5-arm net an HV stops "
-                          "inside the junction (SUMO's driver yields there, on an angled arm) "
-                          "and the FCFS order of the virtual lights waits behind it: deadlock "
-                          "within 90 s")
+RESERVING = ("fcfs-vtl", "fcfs-vtl-platoon", "reservation")
 
 
 @pytest.mark.parametrize("net_name", OWN_NETS)
 @pytest.mark.parametrize("method", RULE_BASED)
 def test_every_rule_based_method_runs_on_nets_with_netconvert_defaults(
-        request, tmp_path, net_name, method):
-    if net_name == "five-arms" and method in ("fcfs-vtl", "fcfs-vtl-platoon"):
-        request.applymarker(STUCK)
+        tmp_path, net_name, method):
+    """The 5-arm net has entrance lanes with two links into one exit edge (each vehicle must
+    take its own movement's) and movements from one lane that part slowly (a CAV must not
+    run into the other movement's vehicle ahead before they have parted)."""
     net = own_net(net_name, tmp_path / "net")
     run = RunConfig(method=method, duration=600.0, warmup=60.0, seed=2)
     sc = build_scenario(ScenarioConfig(flow=450.0, hv_share=0.5), tmp_path / "sc",
@@ -57,6 +55,8 @@ def test_every_rule_based_method_runs_on_nets_with_netconvert_defaults(
     summary = summarize(run_scenario(sc, make_controller(method), run), run.warmup,
                         run.end_time)
     assert summary.vehicles_measured > 50 and not summary.deadlocked, summary
+    if method in RESERVING:
+        assert summary.collisions == 0, summary
 
 
 def test_a_nets_own_traffic_light_is_the_signal_plan(tmp_path):

@@ -43,3 +43,42 @@ def test_snapshot_matches_sumo_getters(tmp_path, signalized):
             checked += len(ids)
     assert checked > 2000
     assert most_pending > 0  # the backlog count was checked while there was one
+
+
+def test_every_vehicle_takes_its_own_movements_link_where_a_lane_has_two_into_one_edge(
+        tmp_path):
+    """On the 5-arm net some entrance lanes have two links into the same exit edge. SUMO
+    would choose one of them itself, by the traffic on the exit lanes, so a vehicle could drive
+    another movement's path than its own and wait at that link's red light. The routes'
+    arrival lane keeps each on its own (checked under `reservation`, whose virtual lights
+    make the choice matter)."""
+    from conftest import own_net
+    from harl_aim.control import make_controller
+    from harl_aim.evaluate import RunConfig, control_step
+    from harl_aim.metrics import Recorder
+    from harl_aim.scenario.netfile import read_net
+
+    net_file = own_net("five-arms", tmp_path / "net")
+    net = read_net(net_file)
+    edges = [(m.from_lane, m.to_edge) for m in net.movements]
+    assert len(set(edges)) < len(edges)  # the case this test is about is on the net
+    run = RunConfig(method="reservation", duration=240.0, warmup=60.0, seed=2)
+    sc = build_scenario(ScenarioConfig(flow=450.0, hv_share=0.5), tmp_path / "sc",
+                        end_time=run.end_time, seed=run.seed, net_file=net_file)
+    controller = make_controller(run.method)
+    rec = Recorder(len(sc.demand), sc.net.path_lengths, run.step_length, run.window_start,
+                   run.deadlock_after)
+    inside = 0
+    with Simulation(sc, signalized=True) as sim:
+        controller.reset(sc, sim.signal_links)
+        veh = sim._sumo.vehicle
+        for step in range(round(run.end_time / run.step_length)):
+            snap = control_step(sim, controller, rec)
+            if step % 5 or not len(snap):
+                continue
+            # one exactly at its line (to 1e-9 m) is on either lane: SUMO's is the next one
+            off = np.abs(snap.dist_to_stop) > 1e-9
+            lanes = [veh.getLaneID(vehicle_id(k)) for k in snap.index[off]]
+            assert [sim.lanes.ids[c] for c in snap.lane[off]] == lanes, snap.time
+            inside += sum(lane.startswith(":") for lane in lanes)
+    assert inside > 100

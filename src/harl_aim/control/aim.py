@@ -26,7 +26,11 @@ import numpy as np
 from harl_aim.config import check_fields, param
 from harl_aim.control.base import Command, Controller
 from harl_aim.scenario.build import Scenario
-from harl_aim.scenario.conflicts import ConflictZones, compute_conflict_zones
+from harl_aim.scenario.conflicts import (
+    ConflictZones,
+    compute_conflict_zones,
+    shared_stretches,
+)
 from harl_aim.scenario.files import CAV_TAU_S
 from harl_aim.sim.snapshot import Snapshot
 
@@ -299,6 +303,9 @@ class AIMController(Controller):
                                np.concatenate([leave + cfg.zone + length, at])))
             self.headway_point.append(np.arange(len(idx) + 1) >= len(idx))
         self._flat = _FlatZones(self.paths, zones, cfg.zone)
+        self.shared = shared_stretches(net, scenario.vehicles.width + cfg.lateral_gap)
+        """(M, M) how far past the line a vehicle of the second movement still follows one of
+        the first, which left the same entrance lane (`_follow`) [m]."""
         self.path_length = net.path_lengths
         # the slowest speed limit on the way through: the trajectory's cruising speed
         self.v_cruise = np.array([min([scenario.vehicles.max_speed, net.lanes[m.from_lane].speed,
@@ -751,6 +758,29 @@ class AIMController(Controller):
         np.minimum.at(ahead, mine[blocked], gap[blocked])
         return ahead
 
+    def _follow(self, snap: Snapshot, rows: np.ndarray) -> np.ndarray:
+        """For the CAVs in `rows`: the fastest speed [m/s] at which each can still stop behind a
+        vehicle of another movement from its entrance lane that is ahead of it in the junction
+        while their paths have not parted (inf where there is none). Both are taken to brake at
+        the CAVs' deceleration; the command acts a step late."""
+        allowed = np.full(len(rows), np.inf)
+        past = -snap.dist_to_stop
+        inner = np.flatnonzero(past > 0)
+        if len(inner) == 0 or len(rows) == 0:
+            return allowed
+        m = snap.movement
+        stretch = self.shared[m[inner][None, :], m[rows][:, None]]  # (rows, inner)
+        rear = past[inner][None, :] - self.scenario.vehicles.length
+        gap = rear - past[rows][:, None]
+        ahead = (gap > -SHIELD_GAP_M) & (rear < stretch)  # NaN (another lane): False
+        if not ahead.any():
+            return allowed
+        r, q = np.nonzero(ahead)
+        decel, dt = self.scenario.vehicles.decel, self.scenario.step_length
+        free = np.maximum(0.0, gap[r, q] - SHIELD_GAP_M - snap.speed[rows[r]] * dt)
+        np.minimum.at(allowed, r, np.sqrt(snap.speed[inner[q]] ** 2 + 2 * decel * free))
+        return allowed
+
     def _expand(self, movements: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(position in `movements`, index into the flat zone arrays) for every zone on each
         movement's path."""
@@ -776,7 +806,7 @@ class AIMController(Controller):
                                   hold[drive])
         ahead = self._shield(snap, np.flatnonzero(drive))
         brake = np.sqrt(np.maximum(0.0, 2 * vehicles.decel * (ahead - SHIELD_GAP_M)))
-        speeds = np.minimum(speeds, brake)
+        speeds = np.minimum(np.minimum(speeds, brake), self._follow(snap, np.flatnonzero(drive)))
         release = k[cav & exited & ~self._done[k]]
         self._done[release] = True
         if not self.hv_light:

@@ -37,7 +37,7 @@ from harl_aim.config import param
 from harl_aim.control.aim import AIMConfig, AIMController
 from harl_aim.control.base import NO_COMMAND, Command, register_controller
 from harl_aim.control.learned import LearnedController
-from harl_aim.control.reservation import HV_REQUEST_DISTANCE_M
+from harl_aim.control.reservation import HV_REQUEST_DISTANCE_M, MAX_WAIT_S
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.sim.snapshot import Snapshot
@@ -58,6 +58,9 @@ class ShieldConfig(AIMConfig):
                                        "front of its lane asks as it approaches, once this "
                                        "close to the line, as under reservation (0: only once "
                                        "it waits there)", "m", ge=0)
+    max_wait: float = param(MAX_WAIT_S, "a request refused for this long holds back every later "
+                            "request that conflicts with it until it is granted, as under "
+                            "reservation (0: never)", "s", ge=0)
     hvs: str = param("lights", "how HVs cross: 'lights' (a virtual traffic light, as under "
                      "reservation) or 'right-of-way' (SUMO's priority rules, as under harl)",
                      choices=HV_MODES)

@@ -2,7 +2,8 @@
 
 Two movements conflict where their paths cross, or where they merge onto the same exit lane
 (the merge point is the exit of the junction). Movements leaving the same entrance lane only
-diverge and follow each other there, so they have no conflict point.
+diverge and follow each other there, so they have no conflict point; `shared_stretches` says
+how far into the junction one of them still follows the other.
 """
 
 from __future__ import annotations
@@ -185,3 +186,24 @@ def compute_conflict_zones(net: NetFile, clearance: float) -> ConflictZones:
         enter[i, z], leave[i, z], enter[j, z], leave[j, z] = ea, la, eb, lb
     return ConflictZones(np.array(pairs, dtype=int).reshape(-1, 2), np.array(kinds, dtype=int),
                          np.array(xys, dtype=float).reshape(-1, 2), enter, leave)
+
+
+def shared_stretches(net: NetFile, clearance: float) -> np.ndarray:
+    """(M, M) for two movements from the same entrance lane: how far past the stop line [m] the
+    first one's path stays closer than `clearance` to the second's, so that a vehicle of the
+    second still follows a vehicle of the first there (SUMO's car following does not see a
+    leader on another internal lane once right of way is ignored in the junction); NaN for
+    every other pair."""
+    ms = net.movements
+    paths = [_resample(*net.movement_path(m)) for m in ms]
+    out = np.full((len(ms), len(ms)), np.nan)
+    for i in range(len(ms)):
+        for j in range(len(ms)):
+            if i == j or ms[i].from_lane != ms[j].from_lane:
+                continue
+            (pa, sa), (pb, _) = paths[i], paths[j]
+            close = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2).min(axis=1) \
+                < clearance
+            # the paths start together at the line: the first run of close samples is theirs
+            out[i, j] = sa[_runs(close)[0][1]] if close[0] else 0.0
+    return out

@@ -39,11 +39,15 @@ def write_routes(path: Path, net: NetFile, demand: Demand, spec: VehicleSpec) ->
     for m in net.movements:
         ET.SubElement(root, "route", id=f"m{m.index}", edges=f"{m.from_edge} {m.to_edge}")
     lane_index = {m.index: m.from_lane.rsplit("_", 1)[1] for m in net.movements}
+    # where an entrance lane has two links into the same exit edge, SUMO would choose one
+    # itself; the arrival lane makes it take the movement's own link (and its signal)
+    exit_index = {m.index: m.to_lane.rsplit("_", 1)[1] for m in net.movements}
     for k in range(len(demand)):
         m = int(demand.movement[k])
         ET.SubElement(root, "vehicle", id=vehicle_id(k),
                       type=HV_TYPE if demand.is_hv[k] else CAV_TYPE, route=f"m{m}",
                       depart=f"{demand.depart[k]:.2f}", departLane=lane_index[m],
+                      arrivalLane=exit_index[m],
                       departSpeed="max", departPos="base")
     ET.indent(root)
     ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
