@@ -1,9 +1,10 @@
 """Summarize folders of sweeps (the AIM-safety grids of scripts/aim_safety_grid.sh and
 scripts/aim_other_nets.sh, or any `harl-aim sweep` outputs) as markdown: one table per folder
 of sweeps and HV share, a row per flow and method (mean ± 95 % CI over the seeds), the
-controllers' own figures (e.g. harl-shield's interventions, the mean over seeds), then one line
-over every run below the folder (how many, how many collided, how many deadlocked, the most
-collisions in one run).
+controllers' own figures (e.g. harl-shield's interventions, the mean over seeds), the tail of
+the crossing times (median, 99th percentile and longest t_cross of the measured vehicles of all
+seeds together), then one line over every run below the folder (how many, how many collided,
+how many deadlocked, the most collisions in one run).
 
     python scripts/aim_safety_report.py results/aim-safety [results/aim-other-nets]
 """
@@ -73,6 +74,26 @@ def controller_figures(root: Path) -> str:
     return "\n".join(lines)
 
 
+def tails(root: Path) -> str:
+    """Median, 99th percentile and longest t_cross [s] of the measured vehicles, all seeds of a
+    folder (runs/METHOD/flowF) together: std_t alone does not tell a long tail."""
+    groups: dict[Path, list[float]] = {}
+    for path in sorted(root.rglob("vehicles.csv")):
+        with path.open() as f:
+            times = [float(r["t_cross_s"]) for r in csv.DictReader(f) if r["measured"] == "1"]
+        groups.setdefault(path.parents[1].relative_to(root), []).extend(times)
+    lines = []
+    for where, times in sorted(groups.items()):
+        if not times:
+            lines.append(f"- `{where}`: no vehicle measured")
+            continue
+        times.sort()
+        at = [times[min(len(times) - 1, int(q * len(times)))] for q in (0.5, 0.99)]
+        lines.append(f"- `{where}` ({len(times)} vehicles): t_cross median {at[0]:.1f} s, "
+                     f"99th percentile {at[1]:.1f} s, longest {times[-1]:.1f} s")
+    return "\n".join(lines)
+
+
 def runs_summary(root: Path) -> str:
     metrics = sorted(root.rglob("metrics.json"))
     data = [json.loads(p.read_text()) for p in metrics]
@@ -97,6 +118,7 @@ def main(argv: list[str]) -> int:
         figures = controller_figures(root)
         if figures:
             print(figures + "\n")
+        print(tails(root) + "\n")
         print(runs_summary(root) + "\n")
     return 0
 
