@@ -66,14 +66,17 @@ def _snap(t, index, movement, dist, speed, is_hv=None):
 
 def _blocked_first_request(tmp_path, method, settings=None):
     """CAV 0 (south, straight) and CAV 1 (east, straight, crossing it), and vehicle 2 standing
-    just past the line on a movement that crosses 0's but not 1's: it entered without a grant,
-    so it is booked where it may still go, and cannot give that up. Returns the controller
-    after CAV 0 has asked first, at t = 1 s, and the blocker's movement."""
+    just past the line on a movement of a third lane that crosses 0's but not 1's: it entered
+    without a grant, so it is booked where it may still go, and cannot give that up. Returns
+    the controller after CAV 0 has asked first, at t = 1 s, and the blocker's movement."""
     sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
     probe = make_controller(method)
     probe.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
     zones = [set(probe.zones.of_movement(m.index)[0].tolist()) for m in sc.net.movements]
-    blocker = next(m for m in range(len(zones)) if zones[m] & zones[1] and not zones[m] & zones[5])
+    ms = sc.net.movements
+    # (from another lane than 1's: a vehicle standing in front of 1 would hold it back anyway)
+    blocker = next(m for m in range(len(zones)) if zones[m] & zones[1] and not zones[m] & zones[5]
+                   and ms[m].from_lane != ms[5].from_lane)
     demand = Demand(depart=np.zeros(3), movement=np.array([1, 5, blocker]),
                     is_hv=np.zeros(3, bool))
     sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)

@@ -613,6 +613,7 @@ class AIMController(Controller):
         # lane fronts: the first vehicle of each lane before the line that is not granted,
         # eligible when nothing granted is still ahead of it on its lane
         order = np.lexsort((d, lane))
+        behind_other = self._behind_other_movement(snap)
         asking: list[int] = []  # rows of the snapshot
         last_lane, blocked = -1, False
         for row in order.tolist():
@@ -629,6 +630,8 @@ class AIMController(Controller):
             is_hv = demand.is_hv[k[row]]
             if is_hv and not self.hv_light:
                 continue  # booked as it comes (`_book_hvs`), never asks
+            if not is_hv and behind_other[row]:
+                continue  # its trajectory could run into that vehicle: it waits behind it
             ready = (d[row] <= cfg.hv_request_distance or self._hv_waits(d[row], v[row])) \
                 if is_hv else d[row] <= cfg.request_distance
             if ready:
@@ -757,6 +760,21 @@ class AIMController(Controller):
         blocked = (gap > 0) & (other > arrive)
         np.minimum.at(ahead, mine[blocked], gap[blocked])
         return ahead
+
+    def _behind_other_movement(self, snap: Snapshot) -> np.ndarray:
+        """(N,) True for the vehicles behind a vehicle of another movement from their entrance
+        lane that has crossed the line and whose rear is still within their shared stretch.
+        A CAV's exact trajectory takes no leader into account, and the one ahead may slow or
+        stop there (an HV yielding inside the junction, a CAV braked by the shield), so a CAV
+        asks only once that one has gone its own way; `_follow` keeps it behind meanwhile."""
+        past = -snap.dist_to_stop
+        inner = np.flatnonzero(past > 0)
+        if len(inner) == 0:
+            return np.zeros(len(snap), dtype=bool)
+        m = snap.movement
+        stretch = self.shared[m[inner][None, :], m[:, None]]  # (N, inner); NaN: another lane
+        rear = past[inner][None, :] - self.scenario.vehicles.length
+        return ((rear < stretch) & (rear > past[:, None])).any(axis=1)
 
     def _follow(self, snap: Snapshot, rows: np.ndarray) -> np.ndarray:
         """For the CAVs in `rows`: the fastest speed [m/s] at which each can still stop behind a
