@@ -234,6 +234,8 @@ KEEP_TOLERANCE_S = 0.1
 """A granted CAV whose interval in every zone still lies within its booked interval widened by
 this much [s] keeps its booking as granted: one step of control lag, not a change of plan."""
 
+_NO_ROWS = np.zeros(0, dtype=np.int64)
+
 SHIELD_GAP_M = 0.5
 """A CAV braking for a vehicle that stands in a zone ahead stops this far before the zone [m]."""
 
@@ -761,20 +763,32 @@ class AIMController(Controller):
         np.minimum.at(ahead, mine[blocked], gap[blocked])
         return ahead
 
+    def _other_movement_ahead(self, snap: Snapshot, rows: np.ndarray, slack: float
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each vehicle of `rows` with each vehicle of another movement from its entrance lane
+        that has crossed the line, whose rear is still within their shared stretch and less
+        than `slack` [m] behind the first's front, if at all: (position in `rows`, snapshot
+        row of the one ahead, gap from the first's front to its rear [m])."""
+        past = -snap.dist_to_stop
+        inner = np.flatnonzero(past > 0)
+        if len(inner) == 0 or len(rows) == 0:
+            return _NO_ROWS, _NO_ROWS, np.zeros(0)
+        m = snap.movement
+        stretch = self.shared[m[inner][None, :], m[rows][:, None]]  # NaN: another lane
+        rear = past[inner][None, :] - self.scenario.vehicles.length
+        gap = rear - past[rows][:, None]
+        r, q = np.nonzero((gap > -slack) & (rear < stretch))
+        return r, inner[q], gap[r, q]
+
     def _behind_other_movement(self, snap: Snapshot) -> np.ndarray:
         """(N,) True for the vehicles behind a vehicle of another movement from their entrance
         lane that has crossed the line and whose rear is still within their shared stretch.
         A CAV's exact trajectory takes no leader into account, and the one ahead may slow or
         stop there (an HV yielding inside the junction, a CAV braked by the shield), so a CAV
         asks only once that one has gone its own way; `_follow` keeps it behind meanwhile."""
-        past = -snap.dist_to_stop
-        inner = np.flatnonzero(past > 0)
-        if len(inner) == 0:
-            return np.zeros(len(snap), dtype=bool)
-        m = snap.movement
-        stretch = self.shared[m[inner][None, :], m[:, None]]  # (N, inner); NaN: another lane
-        rear = past[inner][None, :] - self.scenario.vehicles.length
-        return ((rear < stretch) & (rear > past[:, None])).any(axis=1)
+        behind = np.zeros(len(snap), dtype=bool)
+        behind[self._other_movement_ahead(snap, np.arange(len(snap)), 0.0)[0]] = True
+        return behind
 
     def _follow(self, snap: Snapshot, rows: np.ndarray) -> np.ndarray:
         """For the CAVs in `rows`: the fastest speed [m/s] at which each can still stop behind a
@@ -782,21 +796,11 @@ class AIMController(Controller):
         while their paths have not parted (inf where there is none). Both are taken to brake at
         the CAVs' deceleration; the command acts a step late."""
         allowed = np.full(len(rows), np.inf)
-        past = -snap.dist_to_stop
-        inner = np.flatnonzero(past > 0)
-        if len(inner) == 0 or len(rows) == 0:
-            return allowed
-        m = snap.movement
-        stretch = self.shared[m[inner][None, :], m[rows][:, None]]  # (rows, inner)
-        rear = past[inner][None, :] - self.scenario.vehicles.length
-        gap = rear - past[rows][:, None]
-        ahead = (gap > -SHIELD_GAP_M) & (rear < stretch)  # NaN (another lane): False
-        if not ahead.any():
-            return allowed
-        r, q = np.nonzero(ahead)
-        decel, dt = self.scenario.vehicles.decel, self.scenario.step_length
-        free = np.maximum(0.0, gap[r, q] - SHIELD_GAP_M - snap.speed[rows[r]] * dt)
-        np.minimum.at(allowed, r, np.sqrt(snap.speed[inner[q]] ** 2 + 2 * decel * free))
+        r, q, gap = self._other_movement_ahead(snap, rows, SHIELD_GAP_M)
+        if len(r):
+            decel, dt = self.scenario.vehicles.decel, self.scenario.step_length
+            free = np.maximum(0.0, gap - SHIELD_GAP_M - snap.speed[rows[r]] * dt)
+            np.minimum.at(allowed, r, np.sqrt(snap.speed[q] ** 2 + 2 * decel * free))
         return allowed
 
     def _expand(self, movements: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
