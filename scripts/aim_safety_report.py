@@ -80,7 +80,10 @@ def tails(root: Path) -> str:
     groups: dict[Path, list[float]] = {}
     for path in sorted(root.rglob("vehicles.csv")):
         with path.open() as f:
-            times = [float(r["t_cross_s"]) for r in csv.DictReader(f) if r["measured"] == "1"]
+            rows = csv.DictReader(f)
+            if not {"t_cross_s", "measured"} <= set(rows.fieldnames or ()):
+                raise ValueError(f"{path} is not a run's vehicles.csv (no t_cross_s, measured)")
+            times = [float(r["t_cross_s"]) for r in rows if r["measured"] == "1"]
         groups.setdefault(path.parents[1].relative_to(root), []).extend(times)
     lines = []
     for where, times in sorted(groups.items()):
@@ -114,11 +117,16 @@ def main(argv: list[str]) -> int:
         if not root.is_dir():
             print(f"aim_safety_report: {root} is not a folder", file=sys.stderr)
             return 2
+        try:
+            tail = tails(root)
+        except ValueError as exc:
+            print(f"aim_safety_report: {exc}", file=sys.stderr)
+            return 2
         print(tables(root))
         figures = controller_figures(root)
         if figures:
             print(figures + "\n")
-        print(tails(root) + "\n")
+        print(tail + "\n")
         print(runs_summary(root) + "\n")
     return 0
 
