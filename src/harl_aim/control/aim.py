@@ -615,7 +615,13 @@ class AIMController(Controller):
         # lane fronts: the first vehicle of each lane before the line that is not granted,
         # eligible when nothing granted is still ahead of it on its lane
         order = np.lexsort((d, lane))
-        behind_other = self._behind_other_movement(snap)
+        # behind a vehicle of another movement from its lane, in their shared stretch: a CAV's
+        # exact trajectory takes no leader into account, and the one ahead may slow or stop
+        # there (an HV yielding inside the junction, a CAV braked by the shield), so a CAV asks
+        # only once that one has gone its own way; `_follow` keeps it behind meanwhile
+        others = self._other_movement_ahead(snap)
+        behind_other = np.zeros(len(snap), dtype=bool)
+        behind_other[others[0][others[2] > 0]] = True
         asking: list[int] = []  # rows of the snapshot
         last_lane, blocked = -1, False
         for row in order.tolist():
@@ -654,7 +660,7 @@ class AIMController(Controller):
             waiting_movements.append(mv)
             if starved:
                 starving.append(mv)
-        return self._commands(snap, granted)
+        return self._commands(snap, granted, others)
 
     def _grant(self, row: int, snap: Snapshot, lane: np.ndarray, order: np.ndarray,
                granted: np.ndarray, waiting_movements: list[int], starving: list[int]) -> bool:
@@ -763,45 +769,36 @@ class AIMController(Controller):
         np.minimum.at(ahead, mine[blocked], gap[blocked])
         return ahead
 
-    def _other_movement_ahead(self, snap: Snapshot, rows: np.ndarray, slack: float
-                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Each vehicle of `rows` with each vehicle of another movement from its entrance lane
-        that has crossed the line, whose rear is still within their shared stretch and less
-        than `slack` [m] behind the first's front, if at all: (position in `rows`, snapshot
-        row of the one ahead, gap from the first's front to its rear [m])."""
+    def _other_movement_ahead(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each vehicle with each vehicle of another movement from its entrance lane that has
+        crossed the line, whose rear is still within their shared stretch and less than
+        SHIELD_GAP_M behind the first's front, if at all: (snapshot row, snapshot row of the
+        one ahead, gap from the first's front to its rear [m]). Once per step: both the
+        asking (`act`) and `_follow` use it."""
         past = -snap.dist_to_stop
         inner = np.flatnonzero(past > 0)
-        if len(inner) == 0 or len(rows) == 0:
+        if len(inner) == 0:
             return _NO_ROWS, _NO_ROWS, np.zeros(0)
         m = snap.movement
-        stretch = self.shared[m[inner][None, :], m[rows][:, None]]  # NaN: another lane
+        stretch = self.shared[m[inner][None, :], m[:, None]]  # NaN: another lane
         rear = past[inner][None, :] - self.scenario.vehicles.length
-        gap = rear - past[rows][:, None]
-        r, q = np.nonzero((gap > -slack) & (rear < stretch))
+        gap = rear - past[:, None]
+        r, q = np.nonzero((gap > -SHIELD_GAP_M) & (rear < stretch))
         return r, inner[q], gap[r, q]
 
-    def _behind_other_movement(self, snap: Snapshot) -> np.ndarray:
-        """(N,) True for the vehicles behind a vehicle of another movement from their entrance
-        lane that has crossed the line and whose rear is still within their shared stretch.
-        A CAV's exact trajectory takes no leader into account, and the one ahead may slow or
-        stop there (an HV yielding inside the junction, a CAV braked by the shield), so a CAV
-        asks only once that one has gone its own way; `_follow` keeps it behind meanwhile."""
-        behind = np.zeros(len(snap), dtype=bool)
-        behind[self._other_movement_ahead(snap, np.arange(len(snap)), 0.0)[0]] = True
-        return behind
-
-    def _follow(self, snap: Snapshot, rows: np.ndarray) -> np.ndarray:
+    def _follow(self, snap: Snapshot, rows: np.ndarray,
+                ahead: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
         """For the CAVs in `rows`: the fastest speed [m/s] at which each can still stop behind a
         vehicle of another movement from its entrance lane that is ahead of it in the junction
-        while their paths have not parted (inf where there is none). Both are taken to brake at
-        the CAVs' deceleration; the command acts a step late."""
-        allowed = np.full(len(rows), np.inf)
-        r, q, gap = self._other_movement_ahead(snap, rows, SHIELD_GAP_M)
+        while their paths have not parted (`others`; inf where there is none). Both are taken
+        to brake at the CAVs' deceleration; the command acts a step late."""
+        allowed = np.full(len(snap), np.inf)
+        r, q, gap = ahead
         if len(r):
             decel, dt = self.scenario.vehicles.decel, self.scenario.step_length
-            free = np.maximum(0.0, gap - SHIELD_GAP_M - snap.speed[rows[r]] * dt)
+            free = np.maximum(0.0, gap - SHIELD_GAP_M - snap.speed[r] * dt)
             np.minimum.at(allowed, r, np.sqrt(snap.speed[q] ** 2 + 2 * decel * free))
-        return allowed
+        return allowed[rows]
 
     def _expand(self, movements: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(position in `movements`, index into the flat zone arrays) for every zone on each
@@ -812,7 +809,8 @@ class AIMController(Controller):
         within = np.arange(len(pos)) - np.repeat(np.cumsum(counts) - counts, counts)
         return pos, flat.first[movements[pos]] + within
 
-    def _commands(self, snap: Snapshot, granted: np.ndarray) -> Command:
+    def _commands(self, snap: Snapshot, granted: np.ndarray,
+                  others: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Command:
         cfg, dt = self.config, self.scenario.step_length
         demand, vehicles = self.scenario.demand, self.scenario.vehicles
         k, m, d, v = snap.index, snap.movement, snap.dist_to_stop, snap.speed
@@ -828,7 +826,8 @@ class AIMController(Controller):
                                   hold[drive])
         ahead = self._shield(snap, np.flatnonzero(drive))
         brake = np.sqrt(np.maximum(0.0, 2 * vehicles.decel * (ahead - SHIELD_GAP_M)))
-        speeds = np.minimum(np.minimum(speeds, brake), self._follow(snap, np.flatnonzero(drive)))
+        follow = self._follow(snap, np.flatnonzero(drive), others)
+        speeds = np.minimum(np.minimum(speeds, brake), follow)
         release = k[cav & exited & ~self._done[k]]
         self._done[release] = True
         if not self.hv_light:
