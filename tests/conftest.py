@@ -11,10 +11,14 @@ import numpy as np
 import pytest
 
 from harl_aim.control import make_controller
-from harl_aim.evaluate import RunConfig, control_step
+from harl_aim.evaluate import RunConfig, control_step, pin_blas_branch
 from harl_aim.metrics import Recorder
 from harl_aim.scenario import Scenario, ScenarioConfig, build_scenario
 from harl_aim.sim.simulation import Simulation
+
+# the products of the suite's own process take the path `harl-aim`'s do, so a learned run in
+# a test is the same run as the command's
+pin_blas_branch()
 
 
 @pytest.fixture(scope="session")

@@ -164,3 +164,35 @@ def test_slots_rewards_charge_the_area_agents_for_an_unbooked_entry(tmp_path):
         print(f"{charged} outcomes charged for an unbooked entry, {booked_entries} booked entries")
     finally:
         rollout.close()
+
+
+def test_an_evaluation_takes_mkls_compatible_path_whatever_the_processor(tmp_path):
+    """The shipped policy's forward passes give the same bits on any x86 CPU only on MKL's
+    COMPATIBLE path; `evaluate` pins it in a process that has run no product yet (MKL's own
+    state, read through the symbol that torch's MKL exports)."""
+    import ctypes
+    import os
+    import subprocess
+    import sys
+
+    import torch
+
+    lib = ctypes.CDLL(os.path.join(os.path.dirname(torch.__file__), "lib", "libtorch_cpu.so"))
+    if not hasattr(lib, "mkl_serv_cbwr_get"):
+        pytest.skip("this torch has no MKL")
+    probe = f"""
+import ctypes, os, torch
+from pathlib import Path
+from harl_aim.evaluate import RunConfig, evaluate
+from harl_aim.scenario import ScenarioConfig
+evaluate(RunConfig(method="harl", duration=10.0, warmup=5.0, seed=1),
+         ScenarioConfig(flow=900.0, hv_share=0.5), Path({str(tmp_path / "run")!r}))
+lib = ctypes.CDLL(os.path.join(os.path.dirname(torch.__file__), "lib", "libtorch_cpu.so"))
+print(lib.mkl_serv_cbwr_get(1))  # MKL_CBWR_BRANCH: 1 off, 3 COMPATIBLE
+"""
+    env = {k: v for k, v in os.environ.items() if k != "MKL_CBWR"}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-1] == "3"
+    assert (tmp_path / "run" / "vehicles.csv").is_file()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -99,6 +100,21 @@ RESULT_FILES = ("vehicles.csv", "collisions.csv", "config.json", "metrics.json")
 """What a complete run's folder holds (and trace.csv when it was traced)."""
 
 
+POLICY_BLAS_BRANCH = "COMPATIBLE"
+"""MKL's code path (`MKL_CBWR`) for the learned controllers' forward passes: SSE2 without its
+approximate reciprocals, the one path whose sums come out the same on every x86 processor,
+Intel's or AMD's. With the path MKL picks for each processor, a policy took other actions on
+another CPU, so its runs were other runs (docs/design.md, "The same runs on any CPU")."""
+
+
+def pin_blas_branch() -> None:
+    """Have MKL take `POLICY_BLAS_BRANCH`, unless the user's MKL_CBWR says otherwise. MKL reads
+    it at its first product, so this holds in a process that has run none yet: every
+    `harl-aim` command and `compare` worker. Training is not pinned: it takes MKL's own,
+    faster path."""
+    os.environ.setdefault("MKL_CBWR", POLICY_BLAS_BRANCH)
+
+
 def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bool = False,
              net_file: Path | None = None, checkpoint: str | None = None,
              settings: dict[str, dict[str, str]] | None = None,
@@ -114,6 +130,7 @@ def evaluate(run: RunConfig, scenario_cfg: ScenarioConfig, out: Path, *, gui: bo
     so a failure or Ctrl-C leaves `out` as it was. An `out` that already holds the complete
     results of the same settings is kept and its summary returned (and `log` told so); one that
     holds anything else is refused unless `force`, which replaces it."""
+    pin_blas_branch()
     # an unknown name, a bad setting or an unreadable policy fails before anything is written
     controller = make_controller(run.method, checkpoint, settings)
     if demand_file is not None:
