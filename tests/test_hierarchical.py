@@ -177,7 +177,11 @@ def test_an_evaluation_takes_mkls_compatible_path_whatever_the_processor(tmp_pat
 
     import torch
 
-    lib = ctypes.CDLL(os.path.join(os.path.dirname(torch.__file__), "lib", "libtorch_cpu.so"))
+    try:
+        lib = ctypes.CDLL(os.path.join(os.path.dirname(torch.__file__), "lib",
+                                       "libtorch_cpu.so"))
+    except OSError:
+        pytest.skip("no libtorch_cpu.so to ask")
     if not hasattr(lib, "mkl_serv_cbwr_get"):
         pytest.skip("this torch has no MKL")
     probe = f"""
