@@ -133,6 +133,19 @@ def travel_time(s: np.ndarray, v0: float, v_cruise: float, accel: float,
     return np.where(s <= s1, t_during, t1 + (s - s1) / max(v_cruise, SPEED_EPS_M_S))
 
 
+def motion_after(t: np.ndarray, v0: float, v_cruise: float, accel: float,
+                 decel: float) -> tuple[np.ndarray, np.ndarray]:
+    """Distance [m] and speed [m/s] after times `t` [s] of the same motion as `travel_time`."""
+    t = np.maximum(np.asarray(t, dtype=float), 0.0)
+    rate = accel if v_cruise >= v0 else -decel
+    t1 = (v_cruise - v0) / rate
+    changing = t < t1
+    speed = np.where(changing, v0 + rate * t, v_cruise)
+    dist = np.where(changing, v0 * t + 0.5 * rate * t * t,
+                    v0 * t1 + 0.5 * rate * t1 * t1 + v_cruise * (t - t1))
+    return dist, speed
+
+
 class ConflictSchedule:
     """Occupancy intervals [start, end) per slot, with the vehicle holding each (plain lists: a
     slot holds a handful of intervals, too few for arrays to pay). A conflict zone has one slot
@@ -238,6 +251,14 @@ _NO_ROWS = np.zeros(0, dtype=np.int64)
 
 SHIELD_GAP_M = 0.5
 """A CAV braking for a vehicle that stands in a zone ahead stops this far before the zone [m]."""
+
+FOLLOW_HORIZON_S = 20.0
+"""How far ahead [s] a CAV's trajectory is checked against another movement's granted CAV
+ahead of it in their shared stretch (`_trails_clear`)."""
+
+FOLLOW_SLACK_M = 1.0
+"""Room [m] kept beyond `_follow`'s own gap in that check: the trajectories are sampled at
+steps, and commands act a step late."""
 
 HV_REACTION_S = 1.0
 """Reaction time [s] allowed a human driver asked whether it can still stop before the line."""
@@ -618,7 +639,8 @@ class AIMController(Controller):
         # behind a vehicle of another movement from its lane, in their shared stretch: a CAV's
         # exact trajectory takes no leader into account, and the one ahead may slow or stop
         # there (an HV yielding inside the junction, a CAV braked by the shield), so a CAV asks
-        # only once that one has gone its own way; `_follow` keeps it behind meanwhile
+        # only once that one has gone its own way, or behind granted CAVs whose trajectories
+        # its own stays clear of (`_trails_clear`); `_follow` keeps it behind meanwhile
         others = self._other_movement_ahead(snap)
         behind_other = np.zeros(len(snap), dtype=bool)
         behind_other[others[0][others[2] > 0]] = True
@@ -638,7 +660,7 @@ class AIMController(Controller):
             is_hv = demand.is_hv[k[row]]
             if is_hv and not self.hv_light:
                 continue  # booked as it comes (`_book_hvs`), never asks
-            if not is_hv and behind_other[row]:
+            if not is_hv and behind_other[row] and not self._trails_clear(row, snap, others):
                 continue  # its trajectory could run into that vehicle: it waits behind it
             ready = (d[row] <= cfg.hv_request_distance or self._hv_waits(d[row], v[row])) \
                 if is_hv else d[row] <= cfg.request_distance
@@ -785,6 +807,36 @@ class AIMController(Controller):
         gap = rear - past[:, None]
         r, q = np.nonzero((gap > -SHIELD_GAP_M) & (rear < stretch))
         return r, inner[q], gap[r, q]
+
+    def _trails_clear(self, row: int, snap: Snapshot,
+                      ahead: tuple[np.ndarray, np.ndarray, np.ndarray]) -> bool:
+        """Whether the CAV in `row` may ask while vehicles of other movements from its lane are
+        ahead of it in their shared stretches (`ahead`, as `_other_movement_ahead`): each is a
+        CAV driven along a granted trajectory, and this one's own trajectory, from its state
+        now, stays far enough behind it that `_follow` would never brake it, for as long as
+        the other's rear is in the stretch (within FOLLOW_HORIZON_S)."""
+        cfg, vehicles = self.config, self.scenario.vehicles
+        r, q, gap = ahead
+        dt = self.scenario.step_length
+        t = np.arange(0.0, FOLLOW_HORIZON_S, dt)
+        m = int(snap.movement[row])
+        s_self, v_self = motion_after(t, float(snap.speed[row]), float(self.v_cruise[m]),
+                                      cfg.accel, cfg.decel)
+        front = s_self - float(snap.dist_to_stop[row])
+        for lead in q[(r == row) & (gap > 0)].tolist():
+            booking = self.bookings.get(int(snap.index[lead]))
+            if snap.is_hv[lead] or booking is None or not booking.exact:
+                return False  # an HV, or a CAV not driven along a trajectory: no promise
+            ml = int(snap.movement[lead])
+            s_lead, v_lead = motion_after(t, float(snap.speed[lead]), float(self.v_cruise[ml]),
+                                          cfg.accel, cfg.decel)
+            rear = s_lead - float(snap.dist_to_stop[lead]) - vehicles.length
+            free = np.maximum(0.0, rear - front - SHIELD_GAP_M - FOLLOW_SLACK_M - v_self * dt)
+            unbraked = v_self <= np.sqrt(v_lead ** 2 + 2 * vehicles.decel * free)
+            within = rear < self.shared[ml, m]
+            if within[-1] or not unbraked[within].all():
+                return False  # it would be braked, or they are not known to part in time
+        return True
 
     def _follow(self, snap: Snapshot, rows: np.ndarray,
                 ahead: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
