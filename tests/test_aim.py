@@ -184,3 +184,33 @@ def test_the_front_hv_asks_on_its_approach_under_reservation(tmp_path, method, o
         assert np.isnan(far.granted_at[0])
         ctrl.act(_snap(2.0, [0], [1], [1.0], [0.0], [True]))  # standing at the line: asks
         assert not np.isnan(ctrl.granted_at[0])
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize(("leader_is_hv", "asks"), [(False, True), (True, False)])
+def test_a_cav_asks_behind_another_movements_granted_cav_it_stays_clear_of(tmp_path,
+                                                                          leader_is_hv, asks):
+    """Two movements from one entrance lane share no zone, so the one behind waits until the
+    one ahead has left their shared stretch, unless the one ahead is a CAV on a granted
+    trajectory that its own trajectory stays well behind: it asks, and is granted."""
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1)
+    probe = make_controller("reservation")
+    probe.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
+    ms = sc.net.movements
+    lead, follow = next((a.index, b.index) for a in ms for b in ms if a.index != b.index
+                        and a.from_lane == b.from_lane
+                        and probe.shared[a.index, b.index] > 0)
+    demand = Demand(depart=np.zeros(2), movement=np.array([lead, follow]),
+                    is_hv=np.array([leader_is_hv, False]))
+    sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)
+    ctrl = make_controller("reservation")
+    ctrl.reset(sc, np.array([m.index for m in sc.net_signalized.movements]))
+    ctrl.act(_snap(1.0, [0], [lead], [1.0 if leader_is_hv else 30.0],
+                   [0.0 if leader_is_hv else 10.0], [leader_is_hv]))  # the one ahead, alone
+    assert not np.isnan(ctrl.granted_at[0])
+    v_lead = float(ctrl.v_cruise[lead])
+    # it is 2 m past the line, its rear in the stretch; the other 60 m back, at its speed
+    ctrl.act(_snap(2.0, [0, 1], [lead, follow], [-2.0, 60.0], [v_lead, v_lead],
+                   [leader_is_hv, False]))
+    assert (not np.isnan(ctrl.first_asked[1])) == asks
+    assert (not np.isnan(ctrl.granted_at[1])) == asks
