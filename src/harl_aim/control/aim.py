@@ -815,18 +815,18 @@ class AIMController(Controller):
         CAV driven along a granted trajectory, and this one's own trajectory, from its state
         now, stays far enough behind it that `_follow` would never brake it, for as long as
         the other's rear is in the stretch (within FOLLOW_HORIZON_S)."""
-        cfg, vehicles = self.config, self.scenario.vehicles
         r, q, gap = ahead
-        dt = self.scenario.step_length
+        leads = q[(r == row) & (gap > 0)].tolist()
+        bookings = [self.bookings.get(int(snap.index[lead])) for lead in leads]
+        if any(snap.is_hv[lead] or b is None or not b.exact for lead, b in zip(leads, bookings)):
+            return False  # an HV, or a CAV not driven along a trajectory: no promise
+        cfg, vehicles, dt = self.config, self.scenario.vehicles, self.scenario.step_length
         t = np.arange(0.0, FOLLOW_HORIZON_S, dt)
         m = int(snap.movement[row])
         s_self, v_self = motion_after(t, float(snap.speed[row]), float(self.v_cruise[m]),
                                       cfg.accel, cfg.decel)
         front = s_self - float(snap.dist_to_stop[row])
-        for lead in q[(r == row) & (gap > 0)].tolist():
-            booking = self.bookings.get(int(snap.index[lead]))
-            if snap.is_hv[lead] or booking is None or not booking.exact:
-                return False  # an HV, or a CAV not driven along a trajectory: no promise
+        for lead in leads:
             ml = int(snap.movement[lead])
             s_lead, v_lead = motion_after(t, float(snap.speed[lead]), float(self.v_cruise[ml]),
                                           cfg.accel, cfg.decel)
@@ -842,8 +842,9 @@ class AIMController(Controller):
                 ahead: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
         """For the CAVs in `rows`: the fastest speed [m/s] at which each can still stop behind a
         vehicle of another movement from its entrance lane that is ahead of it in the junction
-        while their paths have not parted (`others`; inf where there is none). Both are taken
-        to brake at the CAVs' deceleration; the command acts a step late."""
+        while their paths have not parted (`ahead`, as `_other_movement_ahead`; inf where there
+        is none). Both are taken to brake at the CAVs' deceleration; the command acts a step
+        late."""
         allowed = np.full(len(snap), np.inf)
         r, q, gap = ahead
         if len(r):
