@@ -34,3 +34,9 @@ def test_unknown_key_is_an_error_not_a_silent_merge():
     with pytest.raises(UsageError, match="unknown setting"):
         override(ScenarioConfig(), flw=900.0)
     assert override(ScenarioConfig(), flow=900.0).flow == 900.0
+
+
+def test_an_integer_bound_is_written_in_full():
+    with pytest.raises(UsageError) as exc:
+        RunConfig(seed=2 ** 31)
+    assert str(exc.value) == "--seed must be in [0, 2147483648) (got 2147483648)"

@@ -39,17 +39,23 @@ def flag_spec(unit: str, allowed: str, default: Any) -> str:
     return f"({'unit ' + unit if unit else 'no unit'}; range {allowed}; default {shown})"
 
 
+def _number(x: float) -> str:
+    """A bound or value as written: an integer in full (`2147483648`, not `2.14748e+09`), any
+    other number in its shortest form."""
+    return str(x) if isinstance(x, int) else f"{x:g}"
+
+
 def allowed_range(f: dataclasses.Field) -> str:
     """A field's range in words: its bounds, its `allowed` text, or its type."""
     meta = f.metadata
     lo = next((k for k in ("ge", "gt") if k in meta), None)
     hi = next((k for k in ("le", "lt") if k in meta), None)
     if lo and hi:
-        return (f"{'[' if lo == 'ge' else '('}{meta[lo]:g}, {meta[hi]:g}"
+        return (f"{'[' if lo == 'ge' else '('}{_number(meta[lo])}, {_number(meta[hi])}"
                 f"{']' if hi == 'le' else ')'}")
     if lo or hi:
         key = lo or hi
-        return f"{_OPS[key][0]} {meta[key]:g}"
+        return f"{_OPS[key][0]} {_number(meta[key])}"
     if meta.get("allowed"):
         return meta["allowed"]
     return {float: "any number", int: "any integer"}.get(type(f.default), "text")
@@ -80,17 +86,12 @@ def check_fields(cfg: object) -> None:
         choices = f.metadata.get("choices")
         if choices and value not in choices:
             raise FieldError(f.name, f"must be one of {', '.join(choices)} (got {value!r})")
-        lo = next((k for k in ("ge", "gt") if k in f.metadata), None)
-        hi = next((k for k in ("le", "lt") if k in f.metadata), None)
-        for key, (sym, ok) in _OPS.items():
+        for key, (_, ok) in _OPS.items():
             if key in f.metadata and value is not None and not ok(value, f.metadata[key]):
                 unit = f" {f.metadata['unit']}" if f.metadata.get("unit") else ""
-                if lo and hi:
-                    allowed = (f"in {'[' if lo == 'ge' else '('}{f.metadata[lo]:g}, "
-                               f"{f.metadata[hi]:g}{']' if hi == 'le' else ')'}{unit}")
-                else:
-                    allowed = f"{sym} {f.metadata[key]:g}{unit}"
-                raise FieldError(f.name, f"must be {allowed} (got {value:g})")
+                allowed = allowed_range(f)
+                word = "in " if allowed[0] in "[(" else ""
+                raise FieldError(f.name, f"must be {word}{allowed}{unit} (got {_number(value)})")
 
 
 def override(cfg: T, **changes: Any) -> T:
