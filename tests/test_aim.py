@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 
 from harl_aim.control import make_controller
-from harl_aim.control.aim import MAX_PLATOON, ConflictSchedule, travel_time
+from harl_aim.control.aim import (
+    MAX_PLATOON,
+    ConflictSchedule,
+    motion_after,
+    speed_after,
+    travel_time,
+)
 from harl_aim.scenario import WINDOW_START_M, ScenarioConfig, build_scenario
 from harl_aim.scenario.demand import Demand
 from harl_aim.sim.snapshot import Snapshot
@@ -19,6 +25,18 @@ def test_travel_time_closed_forms():
     np.testing.assert_allclose(travel_time([30.0], 15.0, 15.0, 2.5, 3.0), [2.0])
     # slowing from 15 to 9 m/s at 3 m/s^2 takes 2 s over 24 m
     np.testing.assert_allclose(travel_time([24.0, 33.0], 15.0, 9.0, 2.5, 3.0), [2.0, 3.0])
+
+
+@pytest.mark.parametrize(("v0", "v_cruise"), [(0.0, 15.0), (4.0, 12.0), (15.0, 9.0),
+                                              (10.0, 10.0)])
+def test_travel_time_speed_after_and_motion_after_are_one_motion(v0, v_cruise):
+    s = np.array([[0.0, 3.0, 17.5], [40.0, 80.0, 120.0]])  # any shape, a 2-D one here
+    t = travel_time(s, v0, v_cruise, 2.5, 3.0)
+    assert t.shape == s.shape
+    dist, speed = motion_after(t, v0, v_cruise, 2.5, 3.0)
+    np.testing.assert_allclose(dist, s, atol=1e-9)
+    np.testing.assert_allclose(speed_after(s, v0, v_cruise, 2.5, 3.0), speed, atol=1e-9)
+    assert float(travel_time(-5.0, v0, v_cruise, 2.5, 3.0)) == 0.0  # behind: already there
 
 
 def test_schedule_conflict_check():
