@@ -113,7 +113,7 @@ class AIMConfig:
 
 
 # The motion a trajectory is made of, per element in plain Python: a path has a handful of
-# zones, too few for numpy's cost per call to pay (about 8x faster for six zones here). Each
+# zones, too few for numpy's cost per call to pay (about 4x faster for six zones here). Each
 # element goes through the very operations numpy did on it before (squares of Python floats
 # stay `** 2`), so every booking is the same to the bit.
 
