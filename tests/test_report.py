@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from harl_aim.report import paper
+from harl_aim.report.compare_tables import write_tables
 from harl_aim.report.plots import conflict_occupancy, plot_bars, plot_sweep, plot_training
 from harl_aim.rl.trainer import history_csv
 from harl_aim.scenario import ScenarioConfig, build_scenario
@@ -37,6 +38,21 @@ def test_paper_tables_put_the_papers_figures_beside_ours(tmp_path):
     csv_text = (tmp_path / "paper_flow1200.csv").read_text().splitlines()
     assert csv_text[1].startswith("1200,0.8,harl,2,11,8.69,7.28,16.23,3,")
     assert r"\begin{tabular}" in (tmp_path / "paper_flow1200.tex").read_text()
+
+
+def test_a_shielded_methods_interventions_stand_under_its_tables(tmp_path):
+    shielded = [{**_metrics(0, 20.0), "shield_interventions_per_cav": v,
+                 "shield_overridden_s_per_cav": 100.0 + v} for v in (8.0, 10.0, 12.0)]
+    results = {900.0: {"harl-shield": shielded, "lqf": [_metrics(0, 30.0)] * 3}}
+    (ours,) = write_tables(tmp_path, results, 3)
+    (beside,) = paper.write_paper_tables(tmp_path, results, 3, 0.8)
+    for text in (ours.read_text(), beside.read_text()):
+        notes = [line for line in text.splitlines() if line.startswith("`")]
+        # 8, 10 and 12: mean 10.0, t(2) 4.303 x 2 / sqrt(3) = 4.97, written to one decimal
+        assert notes == ["`harl-shield`: shield interventions 10.0 ± 5.0 per CAV; speed "
+                         "overridden 110.0 ± 5.0 s per CAV."]
+    (alone,) = write_tables(tmp_path / "plain", {900.0: {"lqf": [_metrics(0, 30.0)]}}, 1)
+    assert alone.read_text().rstrip().splitlines()[-1].startswith("| lqf |")
 
 
 @pytest.mark.sumo

@@ -43,6 +43,29 @@ def fmt_cell(mean: float, half: float, fmt: str, pm: str) -> str:
     return f"{text}{pm}{f.format(half)}"
 
 
+SHIELD = (("shield interventions", "shield_interventions_per_cav", "{:.1f}", "per CAV"),
+          ("speed overridden", "shield_overridden_s_per_cav", "{:.1f}", "s per CAV"))
+"""What only a method with a safety layer reports (docs/metrics.md): a line under its table."""
+
+
+def shield_notes(by_method: dict[str, list[dict]]) -> list[str]:
+    """A line per method whose every run reports its shield's work, for under a table:
+    interventions and seconds overridden per CAV, mean and 95 % interval over the seeds."""
+    notes = []
+    for method, rows in by_method.items():
+        if rows and all(attr in r for r in rows for _, attr, _, _ in SHIELD):
+            parts = [f"{name} {fmt_cell(*mean_ci([r[attr] for r in rows]), fmt, ' ± ')} {unit}"
+                     for name, attr, fmt, unit in SHIELD]
+            notes.append(f"`{method}`: " + "; ".join(parts) + ".")
+    return notes
+
+
+def with_notes(table: list[str], by_method: dict[str, list[dict]]) -> str:
+    """A Markdown table's lines, then its shield notes after an empty line, if there are any."""
+    notes = shield_notes(by_method)
+    return "\n".join([*table, *(["", *notes] if notes else [])]) + "\n"
+
+
 def over_seeds(n_seeds: int) -> str:
     """What a table's figures are, for its title."""
     return (f"mean ± 95 % CI over {n_seeds} seeds" if n_seeds > 1
@@ -62,7 +85,7 @@ def markdown(flow: float, by_method: dict[str, list[dict]], n_seeds: int,
     for method, rows in by_method.items():
         row = [fmt_cell(m, h, fmt, " ± ") for (m, h), (_, _, fmt) in zip(cells(rows), COLUMNS)]
         lines.append("| " + " | ".join([method, *row]) + " |")
-    return "\n".join(lines) + "\n"
+    return with_notes(lines, by_method)
 
 
 def csv_text(flow: float, by_method: dict[str, list[dict]], demand: Path | None = None) -> str:

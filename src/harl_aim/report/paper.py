@@ -12,7 +12,7 @@ import io
 from pathlib import Path
 
 from harl_aim.io import atomic_write_text
-from harl_aim.report.compare_tables import cells, fmt_cell, over_seeds
+from harl_aim.report.compare_tables import cells, fmt_cell, over_seeds, with_notes
 from harl_aim.report.table import COLUMNS
 
 # flow -> method -> (C [1/h], t_cross [s], std_t [s], F [ml/veh])
@@ -72,7 +72,7 @@ def markdown(flow: float, by_method: dict[str, list[dict]], n_seeds: int,
              "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(_row(flow, m, rows, " ± ")) + " |"
               for m, rows in by_method.items()]
-    return "\n".join(lines) + "\n"
+    return with_notes(lines, by_method)
 
 
 def csv_text(flow: float, by_method: dict[str, list[dict]], hv_share: float) -> str:
