@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+DEV    := $(VENV)/.installed-dev
 
 .PHONY: demo test lint bench clean
 
@@ -11,8 +12,13 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	# the CPU build of torch first: an unpinned torch would pull a CUDA build of several GB
 	$(BIN)/python -m pip install --quiet torch==2.13.0
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
+
+# the test and lint tools: `make test` and `make lint` only, so that `make demo` skips them
+$(DEV): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(DEV)
 
 # every method at 900 veh/lane/h with the shipped policies, 5 simulated minutes after a 2 minute
 # warm-up, seed 1: the table beside the paper's, then the paths of its plots
@@ -20,11 +26,11 @@ demo: $(STAMP)
 	$(BIN)/harl-aim reproduce --pretrained --flows 900 --seeds 1 --hv-shares 0.8 \
 	    --duration 300 --warmup 120 --no-progress --out results/demo
 
-test: $(STAMP)
+test: $(DEV)
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 
-lint: $(STAMP)
+lint: $(DEV)
 	$(BIN)/ruff check src tests bench scripts
 
 bench: $(STAMP)
