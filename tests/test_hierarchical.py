@@ -4,9 +4,10 @@ actions, period-summed rewards, outcomes."""
 import numpy as np
 import pytest
 
+from harl_aim.errors import UsageError
 from harl_aim.reservation import ASSIGNED
-from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, N_RATIO
-from harl_aim.rl.process import HierarchicalProcess
+from harl_aim.rl.hierarchy import AGENTS, AREA, JUNCTION, N_RATIO, speed_change_bounds
+from harl_aim.rl.process import SINGLE, DecisionConfig, HierarchicalProcess, SingleLevelProcess
 from harl_aim.rl.rollout import Rollout
 from harl_aim.scenario import ScenarioConfig, build_scenario
 
@@ -200,3 +201,46 @@ print(lib.mkl_serv_cbwr_get(1))  # MKL_CBWR_BRANCH: 1 off, 3 COMPATIBLE
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split()[-1] == "3"
     assert (tmp_path / "run" / "vehicles.csv").is_file()
+
+
+def test_table_3s_decision_period_decides_every_0_2_s_within_its_speed_changes(tmp_path):
+    """With `decision_period` 0.2 s (Table 3's t_action) a decision comes every 2 SUMO steps,
+    an upper agent decides every N of them (0.8 s), the composed speed change of one decision
+    stays within what the vehicles can do in 0.2 s, and the single-level agent's bounds are
+    those; a period SUMO's step does not divide is one line."""
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=60.0,
+                        seed=4)
+    fast = DecisionConfig(decision_period=0.2)
+    core = HierarchicalProcess(sc, fast, end_time=50.0)
+    assert core.steps_per_decision == 2
+    low, high = speed_change_bounds(sc.vehicles, 0.2)
+    assert SingleLevelProcess(sc, fast).action_bounds(SINGLE) == (low, high) == (-1.0, 0.5)
+    rollout = Rollout(core, start=20.0)
+    rollout.reset()
+    rng = np.random.default_rng(3)
+    last_upper: dict[int, int] = {}
+    step = driven = 0
+    try:
+        while not rollout.done:
+            for k in core.batches()[3].vehicles.tolist():  # agent 3: in the junction
+                assert k not in last_upper or step - last_upper[k] == N_RATIO
+                last_upper[k] = step
+            acts = {a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
+                    for a, b in core.batches().items()}
+            core.take(acts)
+            acts = {a: rng.uniform(AGENTS[a].low, AGENTS[a].high, len(b.vehicles))
+                    for a, b in core.batches().items()}
+            vehicles, speeds = core.take(acts)
+            now = dict(zip(core.snap.index.tolist(), core.snap.speed.tolist()))
+            change = speeds - np.array([now[k] for k in vehicles.tolist()])
+            assert np.all(change >= low - 1e-9) and np.all(change <= high + 1e-9)
+            driven += len(vehicles)
+            t_before = core.time
+            rollout.step(vehicles, speeds)
+            assert core.time == pytest.approx(t_before + 0.2)
+            step += 1
+        assert driven and len(last_upper) > 0, "CAVs were driven, some in the junction"
+    finally:
+        rollout.close()
+    with pytest.raises(UsageError, match=r"every 0\.25 s, which needs a SUMO step"):
+        HierarchicalProcess(sc, DecisionConfig(decision_period=0.25))

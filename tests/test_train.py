@@ -235,8 +235,9 @@ def test_bad_checkpoints_and_resumes_fail_in_one_line(tmp_path):
 
 @pytest.mark.sumo
 def test_policy_carries_its_settings_and_refuses_other_scenarios(tmp_path):
-    """A policy trained with --control-zone 100 evaluates at 100 m (its config.json says so,
-    and no CAV beyond 100 m is driven); a scenario it was not trained for is one line, exit 2."""
+    """A policy trained with --control-zone 100 and --decision-period 0.2 evaluates at 100 m
+    and every 0.2 s (its config.json says so, no CAV beyond 100 m is driven, and a decision
+    comes every 2 SUMO steps); a scenario it was not trained for is one line, exit 2."""
     import json
 
     from harl_aim.control import make_controller
@@ -244,7 +245,7 @@ def test_policy_carries_its_settings_and_refuses_other_scenarios(tmp_path):
 
     out = tmp_path / "run"
     res = _train(out, "--method", "sac", "--epochs", "1", "--episode-length", "2",
-                 "--control-zone", "100", timeout=120)
+                 "--control-zone", "100", "--decision-period", "0.2", timeout=120)
     assert res.returncode == 0, res.stderr
     policy = out / "policy.pt"
     ev = [sys.executable, "-m", "harl_aim.cli", "evaluate", "--method", "sac", "--checkpoint",
@@ -255,12 +256,14 @@ def test_policy_carries_its_settings_and_refuses_other_scenarios(tmp_path):
     assert done.returncode == 0, done.stderr
     config = json.loads((tmp_path / "ev" / "config.json").read_text())
     assert config["controller"]["decision"]["control_zone"] == 100.0
+    assert config["controller"]["decision"]["decision_period"] == 0.2
 
     sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.5), tmp_path / "sc",
                         end_time=40.0, seed=2)
     controller = make_controller("sac", str(policy))
     controller.reset(sc, None)
     assert controller.process.config.control_zone == 100.0
+    assert controller.process.steps_per_decision == 2
     from harl_aim.evaluate import RunConfig, run_scenario
 
     driven_from = []

@@ -449,7 +449,6 @@ def _check_device(device: str) -> None:
 
 def _cmd_train(ns: argparse.Namespace) -> None:
     from harl_aim.control.shield import training_shield
-    from harl_aim.rl.hierarchy import LOWER_DT
     from harl_aim.rl.trainer import train
 
     cfg = from_args(TrainConfig, ns)
@@ -478,7 +477,7 @@ def _cmd_train(ns: argparse.Namespace) -> None:
                     address=ns.address, device=ns.device, net_file=ns.net,
                     demand_file=ns.demand, shield=training_shield(cfg))
     best = trainer.best or {}
-    print(f"{cfg.method}: {trainer.epoch} epochs ({trainer.decisions * LOWER_DT:.0f} s "
+    print(f"{cfg.method}: {trainer.epoch} epochs ({trainer.decisions * trainer.period:.0f} s "
           f"simulated in all) in {time.perf_counter() - started:.0f} s wall this call")
     if best:
         print(f"best epoch {best['epoch']}: C={best['sim/collisions_per_h']:.1f}/h "

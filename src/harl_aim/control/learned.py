@@ -2,9 +2,10 @@
 four agents at two time scales; `sac`: the single-level baseline). Each drives the CAVs with
 its deterministic policy through the decision process and the decision clock it was trained
 with, and with the decision settings its policy file carries (control zone, observation and
-table settings), so evaluation sees exactly the training's decisions.
+table settings, decision period), so evaluation sees exactly the training's decisions.
 
-Decisions are taken every 0.5 s (every 5 SUMO steps of 0.1 s) from the first step on; the
+Decisions are taken every 0.5 s (every 5 SUMO steps of 0.1 s; or the period the policy was
+trained with) from the first step on; the
 speeds set at a decision hold until the next. By default a method uses the policy shipped in
 the package (`harl_aim/policies/METHOD/policy.pt`); `checkpoint` names any other policy file
 or checkpoint.

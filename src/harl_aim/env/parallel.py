@@ -2,14 +2,14 @@
 inside the control zone or the junction is an agent. Agents appear as CAVs enter the zone and
 leave (terminated) when they leave the junction or collide; all are truncated at the end.
 
-A thin adapter, with dicts keyed by agent, over the decision process of the single-level
-method (rl/process.py, `SingleLevelProcess`) and the rollout driver the trainer uses: one step
-is one lower decision (0.5 s); an agent's action is its speed change over the step [m/s],
-within HARL's composed bounds [-decel dt, accel dt], not applied while the vehicle's assignment
-holds after a clash in the reservation table (the paper's rule); a live agent given no action
-keeps its speed. The observation is [x, G, R, zone one-hot] (rl/observations.py); the reward
-is the upper step reward plus the lower reward of the paper (rl/rewards.py; `rewards="safety"`
-adds a cost of collisions and of waiting);
+A thin adapter, with dicts keyed by agent, over the decision process of the single-level method
+(rl/process.py, `SingleLevelProcess`) and the rollout driver the trainer uses: one step is one
+lower decision (0.5 s by default, `decision_period`); an agent's action is its speed change over
+the step [m/s], within HARL's composed bounds [-decel dt, accel dt], not applied while the
+vehicle's assignment holds after a clash in the reservation table (the paper's rule); a live
+agent given no action keeps its speed. The observation is [x, G, R, zone one-hot]
+(rl/observations.py); the reward is the upper step reward plus the lower reward of the paper
+(rl/rewards.py; `rewards="safety"` adds a cost of collisions and of waiting);
 `info["collision"]` is SUMO's own collision signal.
 """
 
@@ -26,6 +26,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from harl_aim.errors import UsageError
+from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.process import (
     SINGLE,
     DecisionConfig,
@@ -47,10 +48,12 @@ class IntersectionEnv(ParallelEnv):
                  warmup: float = 30.0, control_zone: float = CONTROL_ZONE_M, seed: int = 1,
                  backend: str | None = None, net: str | Path | None = None,
                  demand: str | Path | None = None, rewards: str = "paper",
-                 render_mode: str | None = None, **scenario_options: float) -> None:
+                 render_mode: str | None = None, decision_period: float = LOWER_DT,
+                 **scenario_options: float) -> None:
         """`rewards`: the reward scheme (rl/rewards.py: `paper`, or `safety`, which adds a cost
         of collisions and of waiting); `render_mode="human"`: every episode runs in sumo-gui
-        (TraCI; a display is needed), which draws it as it goes."""
+        (TraCI; a display is needed), which draws it as it goes; `decision_period`: seconds
+        per step (0.5, Table 1's; 0.2 is Table 3's t_action), a multiple of SUMO's step."""
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise UsageError(f"render_mode must be None or 'human' (got {render_mode!r})")
         if render_mode == "human":
@@ -61,7 +64,8 @@ class IntersectionEnv(ParallelEnv):
         self.config = ScenarioConfig(flow=flow, hv_share=hv_share, **scenario_options)
         self.net_file = Path(net) if net is not None else None
         self.demand_file = Path(demand) if demand is not None else None
-        self.decision = DecisionConfig(control_zone=control_zone)
+        self.decision = DecisionConfig(control_zone=control_zone,
+                                       decision_period=decision_period)
         self.rewards = rewards
         reward_scheme(rewards)  # an unknown name fails here, in one line
         self.episode_length, self.warmup = episode_length, warmup

@@ -22,7 +22,6 @@ import torch
 
 from harl_aim.errors import UsageError
 from harl_aim.io import atomic_write_with
-from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.process import DecisionConfig, DecisionProcess, RoleBatch, learned_method
 from harl_aim.rl.sac import Actor
 from harl_aim.scenario.build import Scenario
@@ -79,7 +78,7 @@ def policy_data(process: DecisionProcess, actors: dict[int, Actor], hidden: int,
             "action_bounds": {str(a): list(process.action_bounds(a)) for a in process.agents},
             "decision": dataclasses.asdict(process.config),
             "timing": {"step_length_s": process.scenario.step_length,
-                       "decision_period_s": LOWER_DT},
+                       "decision_period_s": process.period},
             "layout": layout_of(process.scenario),
             "actors": {str(a): actor.state_dict() for a, actor in actors.items()}, "info": info}
 
@@ -130,9 +129,10 @@ class Policy:
     def process_for(self, scenario: Scenario) -> DecisionProcess:
         """The decision process of this policy on `scenario`, with the settings it was trained
         with; a scenario it was not trained for is one line naming the difference."""
-        if not math.isclose(self.decision_period, LOWER_DT):
-            raise UsageError(f"policy {self.source} decides every {self.decision_period:g} s; "
-                             f"this version decides every {LOWER_DT:g} s")
+        if not math.isclose(self.decision_period, self.decision.decision_period):
+            raise UsageError(f"policy {self.source} is inconsistent: its timing says it decides "
+                             f"every {self.decision_period:g} s, its decision settings every "
+                             f"{self.decision.decision_period:g} s")
         if not math.isclose(scenario.step_length, self.step_length):
             raise UsageError(f"policy {self.source} was trained with SUMO steps of "
                              f"{self.step_length:g} s; this run has {scenario.step_length:g} s "

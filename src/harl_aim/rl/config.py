@@ -8,6 +8,7 @@ from pathlib import Path
 
 from harl_aim.config import FieldError, check_fields, param
 from harl_aim.reservation.table import ARRIVALS
+from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.observations import LAYOUTS
 from harl_aim.rl.process import learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
@@ -53,8 +54,8 @@ class TrainConfig:
     learning_starts: float = param(300.0, "simulated training time with random actions before "
                                    "the policies act and learn (the paper's start time)", "s",
                                    ge=0)
-    updates_per_step: int = param(1, "gradient updates of each agent per lower decision step "
-                                  "(0.5 s)", "", ge=0, le=64)
+    updates_per_step: int = param(1, "gradient updates of each agent per lower decision",
+                                  "", ge=0, le=64)
     seed: int = param(1, "seed of the networks, the demand and the random actions", "", ge=0,
                       lt=2**31)
     control_zone: float = param(CONTROL_ZONE_M, "length of the optimization area before the "
@@ -94,6 +95,10 @@ class TrainConfig:
     reward_scale: float = param(1.0, "the agents learn from the rewards times this (the log "
                                 "shows them unscaled; the paper's -300 against SAC's target "
                                 "entropy: docs/design.md, 'Reward scale')", "", gt=0, le=1000)
+    decision_period: float = param(LOWER_DT, "time between two lower decisions: Table 1's "
+                                   "0.5 s, or Table 3's t_action 0.2 s (more decisions per CAV, "
+                                   "and the agents' spans per decision act over less time; "
+                                   "docs/design.md, 'The decision period')", "s", gt=0, le=2)
 
     def __post_init__(self) -> None:
         check_fields(self)

@@ -1,7 +1,8 @@
 """The decision process of the learned methods, as plain code over snapshots (no SUMO): who
 decides, when, on which observation, and for which reward.
 
-At every decision snapshot (every `steps_per_decision` SUMO steps: 0.5 s) a process builds the
+At every decision snapshot (every `steps_per_decision` SUMO steps: 0.5 s, or the policy's
+`DecisionConfig.decision_period`) a process builds the
 expected reservation table, each vehicle's zone and the observations of the CAVs it drives,
 then takes their actions level by level (HARL: the upper agents first, then the lower ones,
 which see the upper actions) and composes the target speeds. Given the next decision snapshot
@@ -66,28 +67,32 @@ class DecisionConfig:
     hold_rule: int = param(1, "the paper's HOLD rule: a CAV that clashes but was assigned at "
                            "the previous decision keeps its speed (1), or takes its agents' "
                            "action like any other (0)", "", ge=0, le=1)
+    decision_period: float = param(LOWER_DT, "time between two lower decisions (Table 1's "
+                                   "0.5 s; Table 3's t_action is 0.2 s); the upper agents "
+                                   f"decide every {N_RATIO} lower decisions", "s", gt=0, le=2)
 
     def __post_init__(self) -> None:
         check_fields(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DecisionConfig:
-        # a policy file from before `hold_rule` was trained with the paper's rule
+        # a policy file from before `hold_rule` was trained with the paper's rule, and one
+        # from before `decision_period` decided every 0.5 s
         return cls(float(data["control_zone"]), ObservationConfig(**data["observation"]),
-                   ReservationConfig(**data["reservation"]), int(data.get("hold_rule", 1)))
+                   ReservationConfig(**data["reservation"]), int(data.get("hold_rule", 1)),
+                   float(data.get("decision_period", LOWER_DT)))
 
     def held(self, status: np.ndarray) -> np.ndarray:
         """Which CAVs of a table's `status` keep their speed by the HOLD rule."""
         return (status == HOLD) & bool(self.hold_rule)
 
 
-def steps_per_decision(step_length: float) -> int:
+def steps_per_decision(step_length: float, period: float = LOWER_DT) -> int:
     """SUMO steps per lower decision; the decision period must be a whole number of steps."""
-    steps = round(LOWER_DT / step_length)
-    if steps < 1 or abs(steps * step_length - LOWER_DT) > 1e-6:
-        raise UsageError(f"the learned methods decide every {LOWER_DT:g} s, which needs a SUMO "
-                         f"step that divides it (--step-length 0.1, 0.25, 0.5; got "
-                         f"{step_length:g})")
+    steps = round(period / step_length)
+    if steps < 1 or abs(steps * step_length - period) > 1e-6:
+        raise UsageError(f"the decisions come every {period:g} s, which needs a SUMO step "
+                         f"that divides it (got --step-length {step_length:g})")
     return steps
 
 
@@ -135,7 +140,9 @@ class DecisionProcess(ABC):
         self.scenario, self.end_time = scenario, end_time
         self.config = config or DecisionConfig()
         self.rewards = reward_scheme(rewards)
-        self.steps_per_decision = steps_per_decision(scenario.step_length)
+        self.period = self.config.decision_period
+        """Time between two lower decisions [s]."""
+        self.steps_per_decision = steps_per_decision(scenario.step_length, self.period)
         self._observer = ObservationBuilder(scenario, self.config.observation)
         self._tables = ReservationBuilder(scenario.conflicts, self.config.reservation,
                                           scenario.vehicles)
@@ -202,7 +209,7 @@ class DecisionProcess(ABC):
         ended (0 for a CAV not waiting now); counts the step into the CAVs' waiting time."""
         slow = self._per_vehicle(np.isin(self.zone, (AREA, JUNCTION)) & ~self.snap.is_hv
                                  & (self.snap.speed < self.rewards.wait_speed))
-        self._waited[slow] += LOWER_DT
+        self._waited[slow] += self.period
         return np.where(slow, self.rewards.waiting(self._waited), 0.0)
 
     def _per_vehicle(self, row_values: np.ndarray, fill: Any = False) -> np.ndarray:
@@ -296,7 +303,8 @@ class HierarchicalProcess(DecisionProcess):
     """HARL: agents 1-4 of the paper's Table 1 at two time scales.
 
     An upper agent (1 in the area, 3 in the junction) decides for a CAV when the CAV enters its
-    zone and every N = 4 lower steps after; its action is held in between, and its reward is
+    zone and every N = 4 lower steps after (2 s at the default period of 0.5 s, 0.8 s at
+    Table 3's 0.2 s); its action is held in between, and its reward is
     the sum of the step rewards over those N steps (the paper's r_t), delivered when the period
     ends, the CAV leaves the zone (done) or the episode ends (truncated). A lower agent (2, 4)
     decides every step for every CAV in its zone and sees the upper agent's current action.
@@ -373,7 +381,8 @@ class HierarchicalProcess(DecisionProcess):
             a_low = np.clip(_actions_for(actions, agent, len(pick)), spec.low, spec.high)
             k = snap.index[pick]
             a = compose_action(self.upper_action[k], a_low, snap.speed[pick],
-                               self.config.held(self.table.status[pick]), self.scenario.vehicles)
+                               self.config.held(self.table.status[pick]), self.scenario.vehicles,
+                               self.period)
             vehicles.append(k)
             speeds.append(snap.speed[pick] + a)
             self._acted[agent] = k
@@ -417,9 +426,10 @@ SINGLE = 0
 
 @register_learned_method("sac")
 class SingleLevelProcess(DecisionProcess):
-    """The single-level SAC baseline (the paper's "single-agent RL"): one agent (0) decides
-    every 0.5 s the speed change of every CAV from entering the control zone to leaving the
-    junction, with the same observations and reservation table as HARL but no hierarchy.
+    """The single-level SAC baseline (the paper's "single-agent RL"): one agent (0) decides every
+    decision period (0.5 s by default) the speed change of every CAV from entering the
+    control zone to leaving the junction, with the same observations and reservation table
+    as HARL but no hierarchy.
 
     Its action is the speed change over one step [m/s] within HARL's composed bounds, not
     applied while the CAV's assignment holds after a clash. Its reward per CAV and step is what
@@ -431,7 +441,7 @@ class SingleLevelProcess(DecisionProcess):
     agents = (SINGLE,)
 
     def action_bounds(self, agent: int) -> tuple[float, float]:
-        return speed_change_bounds(self.scenario.vehicles)
+        return speed_change_bounds(self.scenario.vehicles, self.period)
 
     def _flat(self, obs: Observations, agent: int, extra: np.ndarray) -> np.ndarray:
         return obs.flat_single(extra.astype(np.int64))

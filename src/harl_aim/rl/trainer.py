@@ -44,7 +44,6 @@ from harl_aim.rl import checkpoint
 from harl_aim.rl.buffers import ReplayBuffer
 from harl_aim.rl.collect import Chunk, Collector
 from harl_aim.rl.config import SACConfig, TrainConfig
-from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.process import learned_method
 from harl_aim.rl.rollout import Shield
 from harl_aim.rl.sac import SAC
@@ -87,6 +86,8 @@ class Trainer:
                                demand_file=self.demand_file, shield=shield)
         self.scenario = self.local.scenario_of(1)
         process = self.local.process(self.scenario)
+        self.period = process.period
+        """Simulated time of one decision [s]."""
         self.obs_dims = process.obs_dims()
         # the agents' networks as one group (rl/sac.py): member i is agent agents_of[i]
         bounds = np.array([process.action_bounds(a) for a in self.agents_of], dtype=np.float32)
@@ -132,7 +133,7 @@ class Trainer:
     # -- one epoch ------------------------------------------------------------------------------
     def _exploring(self) -> bool:
         """Random actions: the start time of learning is not reached."""
-        return self.decisions * LOWER_DT < self.cfg.learning_starts
+        return self.decisions * self.period < self.cfg.learning_starts
 
     def _absorb(self, chunk: Chunk, stats: dict[str, Any]) -> None:
         for a, rows in chunk.transitions.items():
@@ -152,7 +153,7 @@ class Trainer:
         self.decisions += decisions
         size = self.sac_cfg.batch_size
         due = sum(1 for d in range(before + 1, self.decisions + 1)
-                  if d * LOWER_DT >= self.cfg.learning_starts)
+                  if d * self.period >= self.cfg.learning_starts)
         if not due or any(len(memory) < size for memory in self.memories.values()):
             return  # the agents learn together, once every memory holds a batch
         started = time.perf_counter()
@@ -225,7 +226,7 @@ class Trainer:
         episodes = stats["summaries"]
         self.recent = (self.recent + episodes)[-cfg.mix_size:]
         row: dict[str, float] = {
-            "epoch": epoch, "sim_time_s": self.decisions * LOWER_DT, "wall_s": wall,
+            "epoch": epoch, "sim_time_s": self.decisions * self.period, "wall_s": wall,
             "decisions": self.decisions,
             **{k: _finite_mean([e[k] for e in episodes]) for k in episodes[0]},
             "time/sim_s_per_wall_s": len(episodes) * (cfg.episode_length + cfg.warmup) / wall,
@@ -257,7 +258,7 @@ class Trainer:
         with random actions only do not count). Training over a mix of flows and HV shares,
         the figures are the means over the last episodes that hold each of the mix's scenarios
         once, so that epochs are compared on the same traffic."""
-        if self.decisions * LOWER_DT <= self.cfg.learning_starts:
+        if self.decisions * self.period <= self.cfg.learning_starts:
             return False
         window = self.recent[-self.cfg.mix_size:]
         if len(window) < self.cfg.mix_size:
@@ -406,7 +407,7 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
     except BaseException:
         _forget(out, fresh, last)
         raise
-    steps = round(cfg.episode_length / LOWER_DT)
+    steps = round(cfg.episode_length / trainer.period)
     writer = SummaryWriter(str(out / "tb"))
     try:
         while trainer.epoch < cfg.epochs:
