@@ -57,6 +57,23 @@ def test_transitions_pair_decisions_rewards_and_next_states():
     assert sorted(memory.terminations[:3].tolist()) == [0.0, 0.0, 1.0]
 
 
+def test_a_deadlocked_epoch_ranks_after_any_that_moved():
+    """The best epoch is never one whose episode locked up, however few collisions and short
+    a t_cross its few crossing vehicles had; an episode without the flag counts as locked."""
+    from harl_aim.rl.trainer import epoch_rank
+
+    moving = {"sim/deadlocked": 0, "sim/collisions_per_h": 12.0, "sim/t_cross_s": 13.9}
+    locked = {"sim/deadlocked": 1, "sim/collisions_per_h": 0.0, "sim/t_cross_s": 5.5}
+    calm = {**moving, "sim/collisions_per_h": 0.0}
+    old = {k: v for k, v in calm.items() if k != "sim/deadlocked"}
+    assert epoch_rank([moving]) < epoch_rank([locked])
+    assert epoch_rank([calm]) < epoch_rank([moving])
+    assert epoch_rank([old]) == epoch_rank([{**calm, "sim/deadlocked": 1}])
+    assert epoch_rank([moving, locked]) == (0.5, 6.0, (13.9 + 5.5) / 2)
+    nothing = {**locked, "sim/t_cross_s": float("nan")}
+    assert epoch_rank([nothing])[2] == float("inf")
+
+
 def test_a_training_mix_gives_each_episode_its_flow_and_hv_share_in_turn():
     cfg = TrainConfig(mix_flows="450,900,1200", mix_hv_shares="0.2,0.8")
     got = [(s.flow, s.hv_share) for s in

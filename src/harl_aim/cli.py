@@ -481,7 +481,8 @@ def _cmd_train(ns: argparse.Namespace) -> None:
           f"simulated in all) in {time.perf_counter() - started:.0f} s wall this call")
     if best:
         print(f"best epoch {best['epoch']}: C={best['sim/collisions_per_h']:.1f}/h "
-              f"t_cross={best['sim/t_cross_s']:.2f} s -> {ns.out / 'best.pt'}")
+              f"t_cross={best['sim/t_cross_s']:.2f} s "
+              f"{best['sim/throughput_veh_h']:.0f} veh/h -> {ns.out / 'best.pt'}")
     print(f"last policy: {ns.out / 'policy.pt'}; log: {ns.out / 'train.csv'}; "
           f"TensorBoard: {ns.out / 'tb'}")
 

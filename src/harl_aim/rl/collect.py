@@ -210,7 +210,8 @@ class Collector:
                 "sim/collisions_per_h": s.collisions_per_hour, "sim/t_cross_s": s.t_cross_mean,
                 "sim/std_t_s": s.t_cross_std, "sim/fuel_ml": s.fuel_ml_per_vehicle,
                 "sim/throughput_veh_h": s.throughput_veh_per_hour,
-                "sim/cavs": int((~self.scenario.demand.is_hv).sum())}
+                "sim/cavs": int((~self.scenario.demand.is_hv).sum()),
+                "sim/deadlocked": s.deadlocked}
 
     def close(self) -> None:
         if self.rollout is not None:

@@ -57,7 +57,7 @@ weights (a few MB) cost little beside its updates, short enough that actions lag
 LOG_FIELDS = ["epoch", "sim_time_s", "wall_s", "decisions", "sim/flow", "sim/hv_share",
               "sim/collisions_per_h",
               "sim/t_cross_s", "sim/std_t_s", "sim/fuel_ml", "sim/throughput_veh_h",
-              "sim/cavs", "time/sim_s_per_wall_s", "time/updates_per_s"]
+              "sim/cavs", "sim/deadlocked", "time/sim_s_per_wall_s", "time/updates_per_s"]
 AGENT_LOG = ["episode_reward", "transitions", "qf_loss", "vf_loss", "actor_loss", "alpha",
              "alpha_loss"]
 
@@ -254,20 +254,22 @@ class Trainer:
 
     # -- checkpoints ----------------------------------------------------------------------------
     def is_better(self, row: dict[str, float]) -> bool:
-        """The best epoch: fewest collisions per hour, then the shortest mean t_cross (epochs
-        with random actions only do not count). Training over a mix of flows and HV shares,
-        the figures are the means over the last episodes that hold each of the mix's scenarios
-        once, so that epochs are compared on the same traffic."""
+        """The best epoch by `epoch_rank` (epochs with random actions only do not count).
+        Training over a mix of flows and HV shares, the figures are the means over the last
+        episodes that hold each of the mix's scenarios once, so that epochs are compared on
+        the same traffic."""
         if self.decisions * self.period <= self.cfg.learning_starts:
             return False
         window = self.recent[-self.cfg.mix_size:]
         if len(window) < self.cfg.mix_size:
             return False
-        key = (_finite_mean([e["sim/collisions_per_h"] for e in window]),
-               _or_inf(_finite_mean([e["sim/t_cross_s"] for e in window])))
-        if self.best is None or key < (self.best["key/collisions_per_h"],
+        key = epoch_rank(window)
+        # a best from before the deadlock flag is not known to have moved: it counts as locked
+        if self.best is None or key < (self.best.get("key/deadlocked", 1.0),
+                                       self.best["key/collisions_per_h"],
                                        self.best["key/t_cross_s"]):
-            self.best = {**row, "key/collisions_per_h": key[0], "key/t_cross_s": key[1]}
+            self.best = {**row, "key/deadlocked": key[0], "key/collisions_per_h": key[1],
+                         "key/t_cross_s": key[2]}
             return True
         return False
 
@@ -317,6 +319,18 @@ def _show(progress: Any, chunk: Chunk, decisions: float | None = None) -> None:
     if progress is not None:
         progress.update(chunk.decisions if decisions is None else decisions)
         progress.set_postfix_str(f"t={chunk.time:.0f}s C={chunk.collisions}", refresh=False)
+
+
+def epoch_rank(episodes: list[dict[str, float]]) -> tuple[float, float, float]:
+    """How an epoch's episodes rank, lowest first: the share of them that deadlocked, then
+    their collisions per hour, then their mean t_cross. A deadlocked episode has few collisions
+    and a short t_cross, because almost nothing crosses; ranked by those two alone it would win
+    (the shipped `harl` policy was chosen so: its epoch passed 18 veh/h). An episode logged
+    before the deadlock flag counts as deadlocked."""
+    locked = [e.get("sim/deadlocked", math.nan) for e in episodes]
+    return (float(np.mean([1.0 if math.isnan(x) else x for x in locked])),
+            _finite_mean([e["sim/collisions_per_h"] for e in episodes]),
+            _or_inf(_finite_mean([e["sim/t_cross_s"] for e in episodes])))
 
 
 def _finite_mean(values: list[float]) -> float:
@@ -429,6 +443,8 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
             if not progress:
                 print(f"epoch {trainer.epoch}/{cfg.epochs}: C={row['sim/collisions_per_h']:.1f}"
                       f"/h t_cross={row['sim/t_cross_s']:.2f} s "
+                      f"{row['sim/throughput_veh_h']:.0f} veh/h"
+                      f"{' (deadlocked)' if row['sim/deadlocked'] else ''} "
                       f"({row['wall_s']:.0f} s wall)", flush=True)
     except BaseException:  # Ctrl-C or a fault: the completed epochs' files stay as written
         writer.close()
