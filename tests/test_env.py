@@ -89,3 +89,20 @@ def test_global_state_render_and_use_after_close(monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(UsageError, match="render_mode='human' needs a display"):
         parallel_env(**SMALL, render_mode="human")
+
+
+def test_a_shorter_decision_period_steps_that_long_within_its_bounds():
+    """`decision_period=0.2` (Table 3's t_action): one step is 0.2 s, and the action space is
+    the speed change the vehicles can make in 0.2 s."""
+    env = parallel_env(**SMALL, decision_period=0.2)
+    try:
+        env.reset(seed=3)
+        assert env.process.steps_per_decision == 2 and env.agents
+        for a in env.agents:
+            space = env.action_space(a)
+            assert (float(space.low[0]), float(space.high[0])) == (-1.0, 0.5)
+        before = env.process.time
+        env.step({a: np.array([0.0], dtype=np.float32) for a in env.agents})
+        assert env.process.time == pytest.approx(before + 0.2)
+    finally:
+        env.close()
