@@ -5,10 +5,9 @@ with, and with the decision settings its policy file carries (control zone, obse
 table settings, decision period), so evaluation sees exactly the training's decisions.
 
 Decisions are taken every 0.5 s (every 5 SUMO steps of 0.1 s; or the period the policy was
-trained with) from the first step on; the
-speeds set at a decision hold until the next. By default a method uses the policy shipped in
-the package (`harl_aim/policies/METHOD/policy.pt`); `checkpoint` names any other policy file
-or checkpoint.
+trained with) from the first step on; the speeds set at a decision hold until the next. By
+default a method uses the policy shipped in the package (`harl_aim/policies/METHOD/policy.pt`);
+`checkpoint` names any other policy file or checkpoint.
 """
 
 from __future__ import annotations

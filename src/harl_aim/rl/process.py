@@ -2,11 +2,11 @@
 decides, when, on which observation, and for which reward.
 
 At every decision snapshot (every `steps_per_decision` SUMO steps: 0.5 s, or the policy's
-`DecisionConfig.decision_period`) a process builds the
-expected reservation table, each vehicle's zone and the observations of the CAVs it drives,
-then takes their actions level by level (HARL: the upper agents first, then the lower ones,
-which see the upper actions) and composes the target speeds. Given the next decision snapshot
-and the collisions SUMO reported in between, it returns what each decision earned.
+`DecisionConfig.decision_period`) a process builds the expected reservation table, each
+vehicle's zone and the observations of the CAVs it drives, then takes their actions level by
+level (HARL: the upper agents first, then the lower ones, which see the upper actions) and
+composes the target speeds. Given the next decision snapshot and the collisions SUMO reported in
+between, it returns what each decision earned.
 
 The rollout driver (rl/rollout.py) feeds a process its snapshots; the trainer, the learned
 controllers and the PettingZoo environment all use the same processes and the same driver.
@@ -303,11 +303,11 @@ class HierarchicalProcess(DecisionProcess):
     """HARL: agents 1-4 of the paper's Table 1 at two time scales.
 
     An upper agent (1 in the area, 3 in the junction) decides for a CAV when the CAV enters its
-    zone and every N = 4 lower steps after (2 s at the default period of 0.5 s, 0.8 s at
-    Table 3's 0.2 s); its action is held in between, and its reward is
-    the sum of the step rewards over those N steps (the paper's r_t), delivered when the period
-    ends, the CAV leaves the zone (done) or the episode ends (truncated). A lower agent (2, 4)
-    decides every step for every CAV in its zone and sees the upper agent's current action.
+    zone and every N = 4 lower steps after (2 s at the default period of 0.5 s, 0.8 s at Table
+    3's 0.2 s); its action is held in between, and its reward is the sum of the step rewards
+    over those N steps (the paper's r_t), delivered when the period ends, the CAV leaves the
+    zone (done) or the episode ends (truncated). A lower agent (2, 4) decides every step for
+    every CAV in its zone and sees the upper agent's current action.
     """
 
     agents = (1, 2, 3, 4)
@@ -427,9 +427,9 @@ SINGLE = 0
 @register_learned_method("sac")
 class SingleLevelProcess(DecisionProcess):
     """The single-level SAC baseline (the paper's "single-agent RL"): one agent (0) decides every
-    decision period (0.5 s by default) the speed change of every CAV from entering the
-    control zone to leaving the junction, with the same observations and reservation table
-    as HARL but no hierarchy.
+    decision period (0.5 s by default) the speed change of every CAV from entering the control
+    zone to leaving the junction, with the same observations and reservation table as HARL but
+    no hierarchy.
 
     Its action is the speed change over one step [m/s] within HARL's composed bounds, not
     applied while the CAV's assignment holds after a clash. Its reward per CAV and step is what
