@@ -118,6 +118,12 @@ def test_a_group_updates_each_member_as_it_would_update_alone():
     with torch.no_grad():
         _, _, mean = group.export_actor(2)(torch.as_tensor(obs[:, :4]))
     np.testing.assert_allclose(mean.numpy(), group.act(obs[:, :4], True, member=2), rtol=1e-5)
+    # exporting (every saved policy does) and the mean action alone draw no random number
+    before = torch.get_rng_state()
+    group.export_actor(0)
+    _, mean_only = group.actor.act(1, torch.as_tensor(obs), sample=False)
+    assert torch.equal(torch.get_rng_state(), before)
+    np.testing.assert_allclose(mean_only.numpy(), group.act(obs, True, member=1), rtol=1e-6)
 
 
 @pytest.mark.slow

@@ -177,6 +177,52 @@ def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
 
 
 @pytest.mark.sumo
+def test_evaluation_episodes_choose_the_best_and_leave_the_training_as_it_was(tmp_path):
+    """`--eval-every 1`: after every epoch that learned, one episode per scenario of the mix with
+    the mean actions, on demands of their own. Their figures are logged as eval/... and choose
+    best.pt; the training itself is the run without evaluations, row for row and weight for
+    weight."""
+    from harl_aim.rl.collect import evaluation_seed
+
+    logs, actors = {}, {}
+    for name, extra in (("plain", []), ("evaluated", ["--eval-every", "1"])):
+        out = tmp_path / name
+        # batches of 4: the junction agents' memories hold one during epoch 2
+        res = _train(out, "--epochs", "4", "--batch-size", "4", "--mix-flows", "900,1200",
+                     *extra, timeout=300)
+        assert res.returncode == 0, res.stderr
+        header, *rows = (out / "train.csv").read_text().splitlines()
+        logs[name] = [dict(zip(header.split(","), r.split(","))) for r in rows]
+        actors[name] = torch.load(out / "policy.pt", weights_only=True)["actors"]
+    assert all(r["eval/t_cross_s"] == "nan" for r in logs["plain"])
+    evaluated = [r for r in logs["evaluated"] if r["eval/throughput_veh_h"] != "nan"]
+    assert evaluated and "; evaluation: C=" in res.stdout
+    assert logs["evaluated"][0]["eval/throughput_veh_h"] == "nan"  # nothing learned yet
+    for ours, theirs in zip(logs["plain"], logs["evaluated"]):
+        same = [k for k in ours if not k.startswith(("eval/", "time/")) and k != "wall_s"]
+        assert [ours[k] for k in same] == [theirs[k] for k in same]
+    for agent, weights in actors["plain"].items():
+        for key, value in weights.items():
+            assert torch.equal(value, actors["evaluated"][agent][key])
+
+    def rank(row):
+        t = float(row["eval/t_cross_s"])
+        return (float(row["eval/deadlocked"]), float(row["eval/collisions_per_h"]),
+                t if np.isfinite(t) else float("inf"))
+
+    best = min(evaluated, key=rank)  # the first of equals, as the trainer keeps the first
+    info = torch.load(tmp_path / "evaluated" / "best.pt", weights_only=True)["info"]
+    assert info["epoch"] == int(best["epoch"])
+    assert f"best epoch {best['epoch']}, in its evaluation: C=" in res.stdout
+    # the evaluation's demands: the same in every evaluation, none a training episode's
+    assert evaluation_seed(1, 1) == evaluation_seed(1, 1) != evaluation_seed(1, 2)
+    assert not {evaluation_seed(1, n) for n in (1, 2)} & {1000 + e for e in range(1, 10**4)}
+    res = _train(tmp_path / "bad", "--eval-every", "-1")
+    assert res.returncode == 2 and "--eval-every must be" in res.stderr
+    assert not (tmp_path / "bad").exists()
+
+
+@pytest.mark.sumo
 @pytest.mark.slow
 def test_kill_9_then_resume_ends_with_all_epochs(tmp_path):
     out = tmp_path / "run"

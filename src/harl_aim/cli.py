@@ -449,7 +449,7 @@ def _check_device(device: str) -> None:
 
 def _cmd_train(ns: argparse.Namespace) -> None:
     from harl_aim.control.shield import training_shield
-    from harl_aim.rl.trainer import train
+    from harl_aim.rl.trainer import epoch_figures, train
 
     cfg = from_args(TrainConfig, ns)
     if not 0 <= ns.workers <= 256:
@@ -480,9 +480,10 @@ def _cmd_train(ns: argparse.Namespace) -> None:
     print(f"{cfg.method}: {trainer.epoch} epochs ({trainer.decisions * trainer.period:.0f} s "
           f"simulated in all) in {time.perf_counter() - started:.0f} s wall this call")
     if best:
-        print(f"best epoch {best['epoch']}: C={best['sim/collisions_per_h']:.1f}/h "
-              f"t_cross={best['sim/t_cross_s']:.2f} s "
-              f"{best['sim/throughput_veh_h']:.0f} veh/h -> {ns.out / 'best.pt'}")
+        seen = "in its evaluation" if cfg.eval_every else "in training"
+        print(f"best epoch {best['epoch']}, {seen}: "
+              f"{epoch_figures(best, 'eval/' if cfg.eval_every else 'sim/')} "
+              f"-> {ns.out / 'best.pt'}")
     print(f"last policy: {ns.out / 'policy.pt'}; log: {ns.out / 'train.csv'}; "
           f"TensorBoard: {ns.out / 'tb'}")
 

@@ -6,7 +6,9 @@ its own, so that SUMO and the gradient updates run at the same time.
 
 A collector acts with the actors' weights it was last given (`set_weights`), sampled actions
 (uniform random ones while `explore` is set: the paper's random start), and pairs each agent's
-decisions for a CAV with their rewards and the CAV's next state (`Transitions`).
+decisions for a CAV with their rewards and the CAV's next state (`Transitions`). `evaluate`
+runs an evaluation episode instead: the mean actions, as `harl-aim evaluate` takes them, on a
+demand no training episode draws, nothing stored.
 """
 
 from __future__ import annotations
@@ -95,6 +97,18 @@ class Chunk:
     """Wall time by part (sumo, observe, inference) [s]."""
 
 
+EVALUATION_STREAM = 2
+"""Tags the demand seeds of evaluation episodes (`evaluation_seed`) apart from the training's."""
+
+
+def evaluation_seed(seed: int, number: int) -> int:
+    """The demand seed of evaluation episode `number` of a training run with `seed`: the same in
+    every evaluation of the run, so that its epochs are compared on the same traffic, and drawn
+    from a stream of its own, apart from the training episodes' seed * 1000 + episode."""
+    return int(np.random.SeedSequence([seed, EVALUATION_STREAM, number]).generate_state(1)[0]
+               >> 1)
+
+
 class Collector:
     """Runs training episodes for one simulation worker. `actor` is the agents' group of
     actors: the learner's own in its process (so it always acts with the latest weights), a
@@ -122,23 +136,28 @@ class Collector:
                                        decision_period=cfg.decision_period)
         self.scenario: Scenario | None = None
         self.episode = 0
+        self.evaluating = False
+        """The running episode is an evaluation episode (`evaluate`)."""
         self.rollout: Rollout | None = None
 
     def set_weights(self, state: dict[str, torch.Tensor]) -> None:
         self.actor.load_state_dict(state)
 
-    def scenario_of(self, episode: int) -> Scenario:
+    def scenario_of(self, episode: int, evaluation: bool = False) -> Scenario:
         """Episode `episode`'s scenario: its flow and HV share (`TrainConfig.episode_scenario`),
-        and its own Poisson demand, seed * 1000 + episode."""
-        if self.scenario is None or self.episode != episode:
+        and its own Poisson demand, seed * 1000 + episode; with `evaluation`, evaluation
+        episode `episode`'s: the same flow, HV share and net, on the demand of
+        `evaluation_seed`."""
+        if self.scenario is None or (self.episode, self.evaluating) != (episode, evaluation):
             end = self.cfg.warmup + self.cfg.episode_length
+            seed = evaluation_seed(self.cfg.seed, episode) if evaluation else \
+                self.cfg.seed * 1000 + episode
             self.scenario = build_scenario(self.cfg.episode_scenario(self.scenario_cfg, episode),
                                            self.folder / "scenario",
                                            end_time=end + 1.0,
                                            net_file=self.cfg.episode_net(episode, self.net_file),
-                                           demand_file=self.demand_file,
-                                           seed=self.cfg.seed * 1000 + episode)
-            self.episode = episode
+                                           demand_file=self.demand_file, seed=seed)
+            self.episode, self.evaluating = episode, evaluation
         return self.scenario
 
     def process(self, scenario: Scenario) -> DecisionProcess:
@@ -146,9 +165,10 @@ class Collector:
                                   end_time=self.cfg.warmup + self.cfg.episode_length,
                                   rewards=self.cfg.rewards)
 
-    def start(self, episode: int) -> None:
-        """Begin episode `episode` and run it without control up to the first decision."""
-        scenario = self.scenario_of(episode)
+    def start(self, episode: int, evaluation: bool = False) -> None:
+        """Begin episode `episode` (evaluation episode `episode` with `evaluation`) and run it
+        without control up to the first decision."""
+        scenario = self.scenario_of(episode, evaluation)
         self._process = self.process(scenario)
         self.recorder = Recorder(len(scenario.demand), scenario.net.path_lengths,
                                  scenario.step_length)
@@ -201,6 +221,28 @@ class Collector:
             chunk.summary = self._summary()
             chunk.seconds = {**rollout.seconds, "inference": self.inference}
         return chunk
+
+    def evaluate(self, number: int) -> dict[str, Any]:
+        """Evaluation episode `number` (from 1), whole: the scenario of training episode
+        `number` on a demand of its own (`evaluation_seed`), every CAV driven by the actors'
+        mean actions, as `harl-aim evaluate` drives them; nothing is stored and no random
+        number drawn, so the training goes on as it would have without it. Its summary, named
+        as a training episode's."""
+        self.start(number, evaluation=True)
+        try:
+            rollout = self.rollout
+            while not rollout.done:
+                rollout.step(*self._process.decide(self._mean_action))
+        finally:
+            self.close()
+        return self._summary()
+
+    def _mean_action(self, batch: RoleBatch) -> np.ndarray:
+        if not len(batch.obs):
+            return np.zeros(0)
+        _, mean = self.actor.act(self.agents.index(batch.agent),
+                                 torch.as_tensor(batch.obs, dtype=torch.float32), sample=False)
+        return mean.numpy().reshape(-1)
 
     def _summary(self) -> dict[str, Any]:
         cfg = self.cfg

@@ -95,6 +95,11 @@ class TrainConfig:
     reward_scale: float = param(1.0, "the agents learn from the rewards times this (the log "
                                 "shows them unscaled; the paper's -300 against SAC's target "
                                 "entropy: docs/design.md, 'Reward scale')", "", gt=0, le=1000)
+    eval_every: int = param(0, "epochs between two evaluation episodes (each scenario of the "
+                            "mix once, the mean actions, as `evaluate` acts, on demands no "
+                            "training episode draws), which then choose best.pt; 0: none, "
+                            "best.pt by the training episodes (docs/design.md, 'The best "
+                            "checkpoint')", "epochs", ge=0, le=100_000)
     decision_period: float = param(LOWER_DT, "time between two lower decisions: Table 1's "
                                    "0.5 s, or Table 3's t_action 0.2 s (more decisions per CAV, "
                                    "and the agents' spans per decision act over less time; "
@@ -119,6 +124,11 @@ class TrainConfig:
         """Scenarios in the training mix (1: one flow and HV share)."""
         return max(1, len(mix_values(self.mix_flows, "mix_flows"))) * \
             max(1, len(mix_values(self.mix_hv_shares, "mix_hv_shares")))
+
+    @property
+    def round_size(self) -> int:
+        """Episodes that hold every scenario of the mix once, on every net of `mix_nets`."""
+        return self.mix_size * max(1, len(self.nets))
 
     @property
     def nets(self) -> tuple[Path | None, ...]:

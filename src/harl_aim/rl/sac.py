@@ -192,7 +192,10 @@ class GroupActor(nn.Module):
         """Member g as a plain `Actor` (what policy files hold)."""
         low, high = (self.bias[g, 0] - self.scale[g, 0]), (self.bias[g, 0] + self.scale[g, 0])
         hidden = self.body[0].weight.shape[-1]
-        actor = Actor(obs_dim, low.numpy(), high.numpy(), hidden)
+        # its layers' random initial weights are overwritten below: drawing them must not move
+        # the training's random stream, or when a policy is saved would change the training
+        with torch.random.fork_rng(devices=[]):
+            actor = Actor(obs_dim, low.numpy(), high.numpy(), hidden)
         with torch.no_grad():
             for layer, plain in zip(self.body[::2], actor.body[::2]):
                 plain.weight.copy_(layer.weight[g, :plain.in_features].T)
@@ -200,18 +203,23 @@ class GroupActor(nn.Module):
         return actor
 
     @torch.no_grad()
-    def act(self, g: int, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def act(self, g: int, obs: torch.Tensor, sample: bool = True
+            ) -> tuple[torch.Tensor | None, torch.Tensor]:
         """Member g's sampled and mean actions for (B, obs_dim) observations, without padding
-        (on the CPU, wherever the weights are)."""
+        (on the CPU, wherever the weights are); with `sample` off the mean alone (None for the
+        sampled), and no random number drawn."""
         x = obs.to(self.scale.device)
         for i, layer in enumerate(self.body[::2]):
             x = torch.addmm(layer.bias[g, 0], x, layer.weight[g, :x.shape[-1]])
             if i < 2:
                 x = torch.relu(x)
         mean, log_std = x.chunk(2, dim=-1)
-        u = mean + log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp() * torch.randn_like(mean)
         scale, bias = self.scale[g], self.bias[g]
-        return (torch.tanh(u) * scale + bias).cpu(), (torch.tanh(mean) * scale + bias).cpu()
+        action = (torch.tanh(mean) * scale + bias).cpu()
+        if not sample:
+            return None, action
+        u = mean + log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp() * torch.randn_like(mean)
+        return (torch.tanh(u) * scale + bias).cpu(), action
 
 
 class SAC:

@@ -29,6 +29,7 @@ import io
 import math
 import os
 import shutil
+import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -58,13 +59,20 @@ LOG_FIELDS = ["epoch", "sim_time_s", "wall_s", "decisions", "sim/flow", "sim/hv_
               "sim/collisions_per_h",
               "sim/t_cross_s", "sim/std_t_s", "sim/fuel_ml", "sim/throughput_veh_h",
               "sim/cavs", "sim/deadlocked", "time/sim_s_per_wall_s", "time/updates_per_s"]
+EVAL_FIELDS = ["sim/collisions_per_h", "sim/t_cross_s", "sim/throughput_veh_h", "sim/deadlocked"]
+"""The figures of an evaluation (`TrainConfig.eval_every`) the log keeps, as eval/..., the means
+over its episodes; empty in an epoch without one."""
 AGENT_LOG = ["episode_reward", "transitions", "qf_loss", "vf_loss", "actor_loss", "alpha",
              "alpha_loss"]
 
 
 def log_fields(method: str) -> list[str]:
-    return LOG_FIELDS + [f"train/agent{a}/{name}" for a in learned_method(method).agents
-                         for name in AGENT_LOG]
+    return LOG_FIELDS + [_eval_key(k) for k in EVAL_FIELDS] + \
+        [f"train/agent{a}/{name}" for a in learned_method(method).agents for name in AGENT_LOG]
+
+
+def _eval_key(key: str) -> str:
+    return "eval/" + key.removeprefix("sim/")
 
 
 class Trainer:
@@ -101,6 +109,10 @@ class Trainer:
                          for a in self.agents_of}
         self.recent: list[dict[str, float]] = []
         """The last `cfg.mix_size` episodes' figures, oldest first."""
+        self.evaluator: Collector | None = None
+        """Runs the evaluation episodes (`TrainConfig.eval_every`), in a folder of its own."""
+        self.evaluation: list[dict[str, float]] = []
+        """The last epoch's evaluation episodes' figures (none: it had no evaluation)."""
         self.pool: list[Any] = []
         """The Ray workers' collectors, started at the first epoch that needs them."""
         self.epoch = 0
@@ -240,12 +252,40 @@ class Trainer:
             for name in AGENT_LOG[2:]:
                 key = f"train/agent{a}/{name}"
                 row[key] = sums[key] / counts[key] if counts[key] else math.nan
+        self.evaluation = self.evaluate() if self._evaluates(epoch) else []
+        for key in EVAL_FIELDS:
+            row[_eval_key(key)] = (_finite_mean([e[key] for e in self.evaluation])
+                                   if self.evaluation else math.nan)
         self.epoch = epoch
         self.history.append(row)
         return row
 
+    def _evaluates(self, epoch: int) -> bool:
+        """Epoch `epoch` ends with an evaluation: one is due and the policies have learned."""
+        every = self.cfg.eval_every
+        return bool(every) and epoch % every == 0 and not self._exploring() and \
+            self.learner.updates > 0
+
+    def evaluate(self) -> list[dict[str, float]]:
+        """One evaluation episode per scenario of the mix (and net of `mix_nets`), in this
+        process, with the learner's actors as they are now: their figures, as a training
+        episode's (rl/collect.py, `Collector.evaluate`)."""
+        started = time.perf_counter()
+        if self.evaluator is None:
+            self.evaluator = Collector(self.cfg, self.scenario_cfg, self.learner.actor,
+                                       folder=Path(tempfile.mkdtemp(prefix="harl-eval-")),
+                                       net_file=self.net_file, demand_file=self.demand_file,
+                                       shield=self.shield)
+        episodes = [self.evaluator.evaluate(n) for n in range(1, self.cfg.round_size + 1)]
+        self.seconds["evaluate"] += time.perf_counter() - started
+        return episodes
+
     def close(self) -> None:
-        """Stop the workers (and the local Ray cluster they run on)."""
+        """Stop the workers (and the local Ray cluster they run on), and remove the
+        evaluation episodes' scratch folder."""
+        if self.evaluator is not None:
+            shutil.rmtree(self.evaluator.folder, ignore_errors=True)
+            self.evaluator = None
         if self.pool:
             import ray
 
@@ -254,15 +294,21 @@ class Trainer:
 
     # -- checkpoints ----------------------------------------------------------------------------
     def is_better(self, row: dict[str, float]) -> bool:
-        """The best epoch by `epoch_rank` (epochs with random actions only do not count).
-        Training over a mix of flows and HV shares, the figures are the means over the last
-        episodes that hold each of the mix's scenarios once, so that epochs are compared on
-        the same traffic."""
+        """The best epoch by `epoch_rank` (epochs with random actions only do not count): of its
+        evaluation episodes when the run has them (`TrainConfig.eval_every`; an epoch without
+        one does not count), else of its training episodes. Training over a mix of flows and
+        HV shares, the figures are the means over the last episodes that hold each of the
+        mix's scenarios once, so that epochs are compared on the same traffic."""
         if self.decisions * self.period <= self.cfg.learning_starts:
             return False
-        window = self.recent[-self.cfg.mix_size:]
-        if len(window) < self.cfg.mix_size:
-            return False
+        if self.cfg.eval_every:
+            window = self.evaluation
+            if not window:
+                return False
+        else:
+            window = self.recent[-self.cfg.mix_size:]
+            if len(window) < self.cfg.mix_size:
+                return False
         key = epoch_rank(window)
         # a best from before the deadlock flag is not known to have moved: it counts as locked
         if self.best is None or key < (self.best.get("key/deadlocked", 1.0),
@@ -441,11 +487,10 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
                 checkpoint.save(last, trainer.state())
             atomic_write_text(out / "train.csv", history_csv(cfg.method, trainer.history))
             if not progress:
-                print(f"epoch {trainer.epoch}/{cfg.epochs}: C={row['sim/collisions_per_h']:.1f}"
-                      f"/h t_cross={row['sim/t_cross_s']:.2f} s "
-                      f"{row['sim/throughput_veh_h']:.0f} veh/h"
-                      f"{' (deadlocked)' if row['sim/deadlocked'] else ''} "
-                      f"({row['wall_s']:.0f} s wall)", flush=True)
+                print(f"epoch {trainer.epoch}/{cfg.epochs}: {epoch_figures(row, 'sim/')} "
+                      f"({row['wall_s']:.0f} s wall)"
+                      + (f"; evaluation: {epoch_figures(row, 'eval/')}" if trainer.evaluation
+                         else ""), flush=True)
     except BaseException:  # Ctrl-C or a fault: the completed epochs' files stay as written
         writer.close()
         trainer.close()
@@ -454,6 +499,16 @@ def train(cfg: TrainConfig, scenario_cfg: ScenarioConfig, sac_cfg: SACConfig, ou
     writer.close()
     trainer.close()
     return trainer
+
+
+def epoch_figures(row: dict[str, float], prefix: str) -> str:
+    """An epoch's C, t_cross and throughput, of its training episodes (`sim/`) or of its
+    evaluation (`eval/`), and whether they locked (for an evaluation: the share that did)."""
+    locked = row.get(f"{prefix}deadlocked", 0.0)  # a row from before the flag has none
+    return (f"C={row[f'{prefix}collisions_per_h']:.1f}/h t_cross={row[f'{prefix}t_cross_s']:.2f}"
+            f" s {row[f'{prefix}throughput_veh_h']:.0f} veh/h"
+            + ("" if not locked or math.isnan(locked) else " (deadlocked)" if locked == 1 else
+               f" ({locked:.0%} deadlocked)"))
 
 
 def _forget(out: Path, fresh: bool, last: Path) -> None:
