@@ -131,6 +131,36 @@ def test_zones_are_exactly_where_paths_come_closer_than_the_clearance(default_sc
             assert shares[i, j] == (gap < CLEARANCE_M), (i, j, gap)
 
 
+def test_point_extents_widen_each_point_to_its_zone(default_scenario):
+    """The table's widened points: the paper's points at clearance 0; at a clearance, each
+    point's stretch holds the point, and where two straight paths cross at a right angle the
+    other path is nearer than the clearance exactly within the clearance of the point."""
+    from harl_aim.scenario.conflicts import point_extents
+
+    net, cp = default_scenario.net, default_scenario.conflicts
+    enter, leave = point_extents(net, cp, 0.0)
+    np.testing.assert_array_equal(enter, cp.distance)
+    np.testing.assert_array_equal(leave, cp.distance)
+    enter, leave = point_extents(net, cp, CLEARANCE_M)
+    passes = ~np.isnan(cp.distance)
+    np.testing.assert_array_equal(~np.isnan(enter), passes)
+    assert np.all(enter[passes] <= cp.distance[passes])
+    assert np.all(leave[passes] >= cp.distance[passes])
+    assert np.all(leave[passes] - enter[passes] > CLEARANCE_M)
+    ms = net.movements
+    square = 0
+    for p, (i, j) in enumerate(cp.movements):
+        axes = {ms[i].from_edge[0] in "NS", ms[j].from_edge[0] in "NS"}
+        if ms[i].direction == ms[j].direction == "s" and axes == {True, False}:
+            square += 1
+            for m in (i, j):
+                assert enter[m, p] == pytest.approx(cp.distance[m, p] - CLEARANCE_M, abs=0.3)
+                assert leave[m, p] == pytest.approx(cp.distance[m, p] + CLEARANCE_M, abs=0.3)
+    assert square == 16  # 4 north-south straight lanes x 4 east-west ones
+    wider, _ = point_extents(net, cp, 2 * CLEARANCE_M)
+    assert np.all(wider[passes] <= enter[passes])
+
+
 def test_shared_stretches_end_where_paths_from_one_lane_part(default_scenario):
     """Two movements from the same entrance lane share their path's start: the stretch ends
     exactly where the first's path gets `clearance` away from the second's (brute force at

@@ -84,27 +84,62 @@ vehicles = st.lists(st.tuples(st.integers(0, 15), st.floats(-30.0, 250.0),
 
 @pytest.mark.sumo
 @settings(max_examples=60, deadline=None)
-@given(vehicles)
-def test_invariants_on_the_default_junction(default_scenario, vs):
+@given(vehicles, st.sampled_from([0.0, 2.3]))
+def test_invariants_on_the_default_junction(default_scenario, vs, clearance):
     movement = np.array([m for m, _, _ in vs])
     dist = np.array([d for _, d, _ in vs])
     speed = np.array([v for _, _, v in vs])
     cp = default_scenario.conflicts
-    t = build_table(cp, movement, dist, speed, 5.0, CFG)
+    cfg = ReservationConfig(slot_length=0.1, horizon=100, stopped_speed=0.1,
+                            clearance=clearance)
+    builder = ReservationBuilder(cp, cfg, net=default_scenario.net)
+    t = builder.build(movement, dist, speed, 5.0)
     # assignment order is by distance to the last conflict point of the path
     last = np.array([cp.of_movement(m)[1][-1] for m in movement]) + dist
     assert np.all(np.diff(last[np.argsort(t.rank)]) >= 0)
     # an assigned vehicle never shares a slot with another assigned vehicle: every slot it
     # expects is held by itself (it was first) -- so no two assigned vehicles meet
     assigned = np.flatnonzero(t.status == ASSIGNED)
-    again = build_table(cp, movement[assigned], dist[assigned], speed[assigned], 5.0, CFG)
+    again = builder.build(movement[assigned], dist[assigned], speed[assigned], 5.0)
     assert not again.clash.any()
     # the table is rebuilt identically from the same snapshot
-    same = build_table(cp, movement, dist, speed, 5.0, CFG)
+    same = builder.build(movement, dist, speed, 5.0)
     for field in ("occupied", "holder", "rank", "clash", "clashed", "status"):
         np.testing.assert_array_equal(getattr(t, field), getattr(same, field))
     # every clash has a partner: Lc never holds a vehicle alone
     assert t.clash.sum() == 0 or t.clashed.sum() >= 1
+
+
+@pytest.mark.sumo
+def test_a_clearance_sees_bodies_that_pass_a_point_a_slot_apart(default_scenario):
+    # A straight north-south and B straight east-west cross at a right angle, both at 10 m/s.
+    # A's front is 10 m before the point, B's 17 m: by the points alone A holds it from 1.0 s
+    # to 1.5 s (its 5 m pass) and B from 1.7 s, so nobody clashes, though B's front is only
+    # 2 m before the point as A's rear leaves it. With a 2.3 m clearance A holds the point
+    # from when its front is 2.3 m before it (0.77 s) until its rear is 2.3 m past (1.73 s),
+    # and B asks for it from 1.47 s: B clashes with A.
+    net, cp = default_scenario.net, default_scenario.conflicts
+    ms = net.movements
+    p = next(p for p, (i, j) in enumerate(cp.movements)
+             if ms[i].direction == ms[j].direction == "s"
+             and ms[i].from_edge[0] in "NS" and ms[j].from_edge[0] in "EW")
+    i, j = cp.movements[p]
+    movement = np.array([i, j])
+    dist = np.array([10.0 - cp.distance[i, p], 17.0 - cp.distance[j, p]])
+    speed = np.array([10.0, 10.0])
+    paper = ReservationBuilder(cp, CFG).build(movement, dist, speed, 5.0)
+    assert list(np.flatnonzero(paper.holder[p] == 0)) == list(range(10, 16))
+    assert np.flatnonzero(paper.holder[p] == 1).min() == 17
+    assert not paper.clash.any()
+    cfg = ReservationConfig(slot_length=0.1, horizon=100, stopped_speed=0.1, clearance=2.3)
+    wide = ReservationBuilder(cp, cfg, net=net).build(movement, dist, speed, 5.0)
+    held = np.flatnonzero(wide.holder[p] == 0)
+    assert held[0] in (7, 8) and held[-1] in (17, 18)
+    assert list(wide.clash) == [False, True] and list(wide.clashed) == [True, False]
+    with pytest.raises(ValueError, match="clearance needs the net"):
+        ReservationBuilder(cp, cfg)
+    with pytest.raises(Exception, match="clearance"):
+        ReservationConfig(clearance=-1.0)
 
 
 def test_window_arrivals_keep_a_stopped_vehicles_claim():

@@ -15,6 +15,11 @@ Where the paper is vague (docs/design.md, "Reservation table"):
   stopped vehicle's intervals start far in the future unless it stands on the point;
 - slots are [floor(start / slot), floor(end / slot)], both ends included.
 
+`clearance` (beyond the paper; docs/design.md, "Conflict points with a width") widens each
+point along each of its two paths to the stretch where the two vehicles' bodies could touch,
+so a vehicle holds it from when its front enters that stretch until its rear leaves it; 0 is
+the paper's point, which two vehicles can pass a slot apart while their bodies meet.
+
 `arrival` (beyond the paper; docs/design.md, "Arrival windows") picks how a vehicle's interval
 starts: `speed` is the paper's d/v; `window` starts it at the earliest time the vehicle can
 reach the point (accelerating from its speed at the vehicles' acceleration up to their maximum
@@ -31,7 +36,8 @@ import numpy as np
 
 from harl_aim.config import check_fields, param
 from harl_aim.scenario.config import VehicleSpec
-from harl_aim.scenario.conflicts import ConflictPoints
+from harl_aim.scenario.conflicts import ConflictPoints, point_extents
+from harl_aim.scenario.netfile import NetFile
 
 #: Status of a vehicle after the table is built from a snapshot.
 ASSIGNED, HOLD, UNASSIGNED = 0, 1, 2
@@ -50,6 +56,9 @@ class ReservationConfig:
     arrival: str = param("speed", "when a vehicle's interval on a point starts: speed (d/v, "
                          "the paper) or window (the earliest time it can get there)",
                          choices=ARRIVALS)
+    clearance: float = param(0.0, "each conflict point widened along both paths to where "
+                             "their centre lines are closer than this (a vehicle's width plus "
+                             "a gap); 0: the paper's points", "m", ge=0, le=10)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -79,14 +88,22 @@ class ReservationTable:
 
 
 class _PathConflictPoints:
-    """Flat arrays of every movement's conflict points in path order (built once per net)."""
+    """Flat arrays of every movement's conflict points in path order (built once per net),
+    with the stretch of the path each point holds (`enter` to `leave`, both `at` for the
+    paper's points)."""
 
-    def __init__(self, conflicts: ConflictPoints) -> None:
+    def __init__(self, conflicts: ConflictPoints,
+                 extents: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         per = [conflicts.of_movement(m) for m in range(conflicts.distance.shape[0])]
         self.count = np.array([len(p) for p, _ in per])
         self.first = np.concatenate([[0], np.cumsum(self.count)])
         self.point = np.concatenate([p for p, _ in per]).astype(np.int64)
         self.at = np.concatenate([d for _, d in per])
+        if extents is None:
+            self.enter, self.leave = self.at, self.at
+        else:
+            self.enter, self.leave = (np.concatenate([e[m, p] for m, (p, _) in enumerate(per)])
+                                      for e in extents)
         self.last = np.array([d[-1] if len(d) else 0.0 for _, d in per])
         self.n_points = conflicts.count
 
@@ -95,12 +112,16 @@ class ReservationBuilder:
     """Builds the table of one junction from snapshots; the path arrays are made once."""
 
     def __init__(self, conflicts: ConflictPoints, cfg: ReservationConfig | None = None,
-                 vehicles: VehicleSpec | None = None) -> None:
-        """`vehicles`: their acceleration and top speed give the `window` arrivals."""
-        self.paths = _PathConflictPoints(conflicts)
+                 vehicles: VehicleSpec | None = None, net: NetFile | None = None) -> None:
+        """`vehicles`: their acceleration and top speed give the `window` arrivals; `net`:
+        its paths give a `clearance` its stretches."""
         self.cfg = cfg or ReservationConfig()
         if self.cfg.arrival == "window" and vehicles is None:
             raise ValueError("window arrivals need the vehicles' acceleration and top speed")
+        if self.cfg.clearance > 0 and net is None:
+            raise ValueError("a clearance needs the net whose paths it widens the points along")
+        self.paths = _PathConflictPoints(conflicts, None if self.cfg.clearance == 0 else
+                                         point_extents(net, conflicts, self.cfg.clearance))
         self._reach = None if self.cfg.arrival == "speed" else (vehicles.accel,
                                                                  vehicles.max_speed)
 
@@ -138,12 +159,14 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     within = np.arange(len(vehicle)) - np.repeat(np.cumsum(counts) - counts, counts)
     flat = paths.first[movement[vehicle]] + within
     point = paths.point[flat]
-    d = dist_to_stop[vehicle] + paths.at[flat]  # front to point [m]; negative once past it
+    # front to where the point's stretch begins, and to where the rear leaves it [m]
+    d_in = dist_to_stop[vehicle] + paths.enter[flat]
+    d_out = dist_to_stop[vehicle] + paths.leave[flat] + length[vehicle]
     v = np.maximum(speed[vehicle], cfg.stopped_speed)
-    arrive = d / v if reach is None else earliest_arrival(d, speed[vehicle], *reach)
+    arrive = d_in / v if reach is None else earliest_arrival(d_in, speed[vehicle], *reach)
     start = np.floor(arrive / cfg.slot_length)
-    end = np.floor((d + length[vehicle]) / v / cfg.slot_length)
-    keep = (d + length[vehicle] > 0) & (end >= 0) & (start <= horizon - 1)
+    end = np.floor(d_out / v / cfg.slot_length)
+    keep = (d_out > 0) & (end >= 0) & (start <= horizon - 1)
     vehicle, point = vehicle[keep], point[keep]
     start = np.clip(start[keep], 0, horizon - 1).astype(np.int64)
     end = np.clip(end[keep], 0, horizon - 1).astype(np.int64)

@@ -132,7 +132,8 @@ class Collector:
         self.agents = self.process_class.agents
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
                                        observation=ObservationConfig(layout=cfg.observation),
-                                       reservation=ReservationConfig(arrival=cfg.arrival),
+                                       reservation=ReservationConfig(arrival=cfg.arrival,
+                                                                     clearance=cfg.clearance),
                                        decision_period=cfg.decision_period)
         self.scenario: Scenario | None = None
         self.episode = 0

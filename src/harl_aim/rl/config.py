@@ -78,6 +78,10 @@ class TrainConfig:
                          "conflict point: from d/v on (speed, the paper) or from the earliest "
                          "time it can get there (window; docs/design.md, 'Arrival windows')",
                          choices=ARRIVALS)
+    clearance: float = param(0.0, "the expected reservation table's conflict points widened "
+                             "along both paths to where their centre lines come closer than "
+                             "this (a vehicle's width plus a gap; docs/design.md, 'Conflict "
+                             "points with a width'); 0: the paper's points", "m", ge=0, le=10)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "

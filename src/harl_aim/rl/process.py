@@ -145,7 +145,7 @@ class DecisionProcess(ABC):
         self.steps_per_decision = steps_per_decision(scenario.step_length, self.period)
         self._observer = ObservationBuilder(scenario, self.config.observation)
         self._tables = ReservationBuilder(scenario.conflicts, self.config.reservation,
-                                          scenario.vehicles)
+                                          scenario.vehicles, scenario.net)
 
     # -- the state of one decision --------------------------------------------------------------
     def begin(self, snap: Snapshot) -> None:

@@ -207,3 +207,27 @@ def shared_stretches(net: NetFile, clearance: float) -> np.ndarray:
             # the paths start together at the line: the first run of close samples is theirs
             out[i, j] = sa[_runs(close)[0][1]] if close[0] else 0.0
     return out
+
+
+def point_extents(net: NetFile, points: ConflictPoints,
+                  clearance: float) -> tuple[np.ndarray, np.ndarray]:
+    """(M, P) each conflict point widened along each of its two paths to the conflict zone
+    (`compute_conflict_zones` at `clearance`) that holds it: the distances from the stop line
+    at which the movement's path enters and leaves the stretch where its vehicles could touch
+    the other movement's. NaN where the movement does not pass the point; a point no zone holds
+    (a clearance finer than the zones' sampling) keeps its own distance at both ends."""
+    enter, leave = points.distance.copy(), points.distance.copy()
+    if clearance <= 0 or points.count == 0:
+        return enter, leave
+    zones = compute_conflict_zones(net, clearance)
+    for k, (i, j) in enumerate(points.movements):
+        di, dj = points.distance[i, k], points.distance[j, k]
+        of_pair = np.flatnonzero((zones.movements[:, 0] == i) & (zones.movements[:, 1] == j))
+        # the zone around the point on both paths, to the sampling's resolution
+        holds = [z for z in of_pair
+                 if zones.enter[i, z] - ZONE_SAMPLE_M <= di <= zones.leave[i, z] + ZONE_SAMPLE_M
+                 and zones.enter[j, z] - ZONE_SAMPLE_M <= dj <= zones.leave[j, z] + ZONE_SAMPLE_M]
+        for z in holds[:1]:
+            enter[i, k], leave[i, k] = min(zones.enter[i, z], di), max(zones.leave[i, z], di)
+            enter[j, k], leave[j, k] = min(zones.enter[j, z], dj), max(zones.leave[j, z], dj)
+    return enter, leave
