@@ -227,7 +227,8 @@ def point_extents(net: NetFile, points: ConflictPoints,
         holds = [z for z in of_pair
                  if zones.enter[i, z] - ZONE_SAMPLE_M <= di <= zones.leave[i, z] + ZONE_SAMPLE_M
                  and zones.enter[j, z] - ZONE_SAMPLE_M <= dj <= zones.leave[j, z] + ZONE_SAMPLE_M]
-        for z in holds[:1]:
+        if holds:
+            z = holds[0]
             enter[i, k], leave[i, k] = min(zones.enter[i, z], di), max(zones.leave[i, z], di)
             enter[j, k], leave[j, k] = min(zones.enter[j, z], dj), max(zones.leave[j, z], dj)
     return enter, leave
