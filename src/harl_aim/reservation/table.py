@@ -99,11 +99,8 @@ class _PathConflictPoints:
         self.first = np.concatenate([[0], np.cumsum(self.count)])
         self.point = np.concatenate([p for p, _ in per]).astype(np.int64)
         self.at = np.concatenate([d for _, d in per])
-        if extents is None:
-            self.enter, self.leave = self.at, self.at
-        else:
-            self.enter, self.leave = (np.concatenate([e[m, p] for m, (p, _) in enumerate(per)])
-                                      for e in extents)
+        self.enter, self.leave = (np.concatenate([e[m, p] for m, (p, _) in enumerate(per)])
+                                  for e in extents or (conflicts.distance,) * 2)
         self.last = np.array([d[-1] if len(d) else 0.0 for _, d in per])
         self.n_points = conflicts.count
 

@@ -224,11 +224,11 @@ def point_extents(net: NetFile, points: ConflictPoints,
         di, dj = points.distance[i, k], points.distance[j, k]
         of_pair = np.flatnonzero((zones.movements[:, 0] == i) & (zones.movements[:, 1] == j))
         # the zone around the point on both paths, to the sampling's resolution
-        holds = [z for z in of_pair
-                 if zones.enter[i, z] - ZONE_SAMPLE_M <= di <= zones.leave[i, z] + ZONE_SAMPLE_M
-                 and zones.enter[j, z] - ZONE_SAMPLE_M <= dj <= zones.leave[j, z] + ZONE_SAMPLE_M]
-        if holds:
-            z = holds[0]
+        z = next((z for z in of_pair
+                  if zones.enter[i, z] - ZONE_SAMPLE_M <= di <= zones.leave[i, z] + ZONE_SAMPLE_M
+                  and zones.enter[j, z] - ZONE_SAMPLE_M <= dj <= zones.leave[j, z] + ZONE_SAMPLE_M),
+                 None)
+        if z is not None:
             enter[i, k], leave[i, k] = min(zones.enter[i, z], di), max(zones.leave[i, z], di)
             enter[j, k], leave[j, k] = min(zones.enter[j, z], dj), max(zones.leave[j, z], dj)
     return enter, leave
