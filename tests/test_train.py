@@ -1,6 +1,7 @@
 """The trainer: transitions paired per CAV, state that survives a checkpoint, `harl-aim train`
 resumed after kill -9, and one-line errors for bad checkpoints."""
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -427,3 +428,18 @@ def test_a_mix_of_nets_gives_each_flow_every_net_in_turn():
     order = [(cfg.episode_net(k, None), cfg.episode_scenario(base, k).flow) for k in range(1, 6)]
     assert order == [(None, 450.0), (Path("a.net.xml"), 450.0), (None, 900.0),
                      (Path("a.net.xml"), 900.0), (None, 450.0)]
+
+
+def test_without_evaluations_an_epoch_is_ranked_over_a_whole_round_of_flows_and_nets():
+    """Two flows on two nets are a round of four episodes: the best epoch waits for four and
+    ranks the last four, not the last two (one net's share of the flows)."""
+    from harl_aim.rl.trainer import ranked_episodes
+
+    cfg = TrainConfig(mix_flows="450,900", mix_nets="default,a.net.xml", observation="local")
+    episodes = [{"sim/collisions_per_h": float(k)} for k in range(6)]
+    assert cfg.round_size == 4
+    assert ranked_episodes(cfg, episodes[:3], []) is None
+    assert ranked_episodes(cfg, episodes, []) == episodes[-4:]
+    timed = dataclasses.replace(cfg, eval_every=2)
+    assert ranked_episodes(timed, episodes, []) is None  # an epoch without its evaluation
+    assert ranked_episodes(timed, episodes, episodes[:1]) == episodes[:1]

@@ -108,7 +108,7 @@ class Trainer:
                                          seed=cfg.seed * 10 + a, obs_dtype=np.float16)
                          for a in self.agents_of}
         self.recent: list[dict[str, float]] = []
-        """The last `cfg.mix_size` episodes' figures, oldest first."""
+        """The last `cfg.round_size` episodes' figures, oldest first."""
         self.evaluator: Collector | None = None
         """Runs the evaluation episodes (`TrainConfig.eval_every`), in a folder of its own."""
         self.evaluation: list[dict[str, float]] = []
@@ -236,7 +236,7 @@ class Trainer:
             self._epoch_here(epoch, stats, progress)
         wall = time.perf_counter() - started
         episodes = stats["summaries"]
-        self.recent = (self.recent + episodes)[-cfg.mix_size:]
+        self.recent = (self.recent + episodes)[-cfg.round_size:]
         row: dict[str, float] = {
             "epoch": epoch, "sim_time_s": self.decisions * self.period, "wall_s": wall,
             "decisions": self.decisions,
@@ -297,18 +297,13 @@ class Trainer:
         """The best epoch by `epoch_rank` (epochs with random actions only do not count): of its
         evaluation episodes when the run has them (`TrainConfig.eval_every`; an epoch without
         one does not count), else of its training episodes. Training over a mix of flows and
-        HV shares, the figures are the means over the last episodes that hold each of the
-        mix's scenarios once, so that epochs are compared on the same traffic."""
+        HV shares (and nets), the figures are the means over the last episodes that hold each
+        of the mix's scenarios once, so that epochs are compared on the same traffic."""
         if self.decisions * self.period <= self.cfg.learning_starts:
             return False
-        if self.cfg.eval_every:
-            window = self.evaluation
-            if not window:
-                return False
-        else:
-            window = self.recent[-self.cfg.mix_size:]
-            if len(window) < self.cfg.mix_size:
-                return False
+        window = ranked_episodes(self.cfg, self.recent, self.evaluation)
+        if window is None:
+            return False
         key = epoch_rank(window)
         # a best from before the deadlock flag is not known to have moved: it counts as locked
         if self.best is None or key < (self.best.get("key/deadlocked", 1.0),
@@ -365,6 +360,18 @@ def _show(progress: Any, chunk: Chunk, decisions: float | None = None) -> None:
     if progress is not None:
         progress.update(chunk.decisions if decisions is None else decisions)
         progress.set_postfix_str(f"t={chunk.time:.0f}s C={chunk.collisions}", refresh=False)
+
+
+def ranked_episodes(cfg: TrainConfig, recent: list[dict[str, float]],
+                    evaluation: list[dict[str, float]]) -> list[dict[str, float]] | None:
+    """The episodes an epoch is ranked by: its evaluation episodes when the run has them, else
+    the last training episodes that hold one round of the mix (every flow and HV share on
+    every net of `mix_nets` once); None while the epoch has no evaluation or no full round has
+    been trained yet."""
+    if cfg.eval_every:
+        return evaluation or None
+    window = recent[-cfg.round_size:]
+    return window if len(window) == cfg.round_size else None
 
 
 def epoch_rank(episodes: list[dict[str, float]]) -> tuple[float, float, float]:
