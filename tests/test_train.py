@@ -347,11 +347,15 @@ def test_policy_carries_its_settings_and_refuses_other_scenarios(tmp_path):
         assert not (tmp_path / "bad").exists()
 
 
-def _interrupt_train(out, *args, wait_for):
-    """Start `train --out out ARGS`, press Ctrl-C once `wait_for()` holds; code, stderr."""
+def _interrupt_train(out, *args, wait_for, sig=signal.SIGINT, env=None):
+    """Start `train --out out ARGS`, press Ctrl-C (or send `sig`) once `wait_for()` holds;
+    code, stderr."""
     proc = subprocess.Popen([sys.executable, "-m", "harl_aim.cli", "train", "--out", str(out),
                              *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                            env=env, preexec_fn=lambda: (signal.signal(signal.SIGINT,
+                                                                       signal.SIG_DFL),
+                                                         signal.signal(signal.SIGTERM,
+                                                                       signal.SIG_DFL)))
     deadline = time.time() + 240
     while time.time() < deadline:
         assert proc.poll() is None, proc.communicate()
@@ -361,7 +365,7 @@ def _interrupt_train(out, *args, wait_for):
         except OSError:  # a file being rewritten
             pass
         time.sleep(0.1)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     return proc.returncode, err
 
@@ -391,6 +395,23 @@ def test_ctrl_c_during_train_is_one_line_130_and_keeps_the_saved_epochs(tmp_path
     assert code == 130 and err.strip().splitlines()[-1] == "harl-aim: interrupted", err
     assert {name: (out / name).read_bytes() for name in saved} == saved
     assert not list(out.rglob("*.tmp"))
+
+
+@pytest.mark.sumo
+def test_sigterm_during_train_cleans_up_as_ctrl_c_does_and_exits_143(tmp_path):
+    """`kill PID` (a scheduler, a container stopping) raised no exception: the training died
+    where it was and left its evaluation episodes' scratch folder in the temporary directory."""
+    out, scratch = tmp_path / "run", tmp_path / "tmp"
+    scratch.mkdir()
+    cfg = ["--flow", "900", "--hv-share", "0.5", "--episode-length", "60", "--warmup", "10",
+           "--learning-starts", "5", "--batch-size", "16", "--hidden", "32", "--no-progress",
+           "--eval-every", "1"]
+    code, err = _interrupt_train(out, "--epochs", "50", *cfg, sig=signal.SIGTERM,
+                                 env={**os.environ, "TMPDIR": str(scratch)},
+                                 wait_for=lambda: any(scratch.glob("harl-eval-*")))
+    assert code == 143 and err.strip().splitlines()[-1] == "harl-aim: terminated", err
+    assert not list(out.rglob("*.tmp"))
+    assert not list(scratch.glob("harl-*"))  # (torch keeps a cache of its own there)
 
 
 @pytest.mark.sumo

@@ -9,6 +9,7 @@ import argparse
 import dataclasses
 import json
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -293,15 +294,32 @@ def _log(text: str, err: bool = False) -> None:
     print(text, file=sys.stderr if err else sys.stdout, flush=True)
 
 
+_EXIT_CODE = {"code": 130}
+"""How an interrupted command exits: 130 after Ctrl-C (SIGINT), 143 after SIGTERM."""
+
+
+def _terminated(signum: int, frame: Any) -> None:
+    """SIGTERM (`kill`, a job scheduler, a container stopping) goes the way of Ctrl-C: raised as
+    KeyboardInterrupt wherever the program is, so that the same except and finally blocks
+    remove the scratch folders (a training's episodes, a grid's runs). A second one while they
+    run is ignored, as the runner ignores a second Ctrl-C."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _EXIT_CODE["code"] = 128 + signum
+    raise KeyboardInterrupt
+
+
 def _interrupted(exc: Exception | str) -> None:
-    """Ctrl-C: one line, exit 130, at once. What was complete is kept (atomic writes) and the
-    scratch is gone: the except and finally blocks on the way here have run. No exit handlers
-    and no interpreter shutdown: Ray's would wait on a cluster the runner has killed. (A fresh
-    clone's suite once saw a `train` that had printed this line end by SIGINT, -2, instead of
-    130; not reproduced in 7 more runs of that test. Exiting here leaves no shutdown for it.)"""
+    """Ctrl-C or SIGTERM: one line, exit 130 or 143, at once. What was complete is kept
+    (atomic writes) and the scratch is gone: the except and finally blocks on the way here have
+    run. No exit handlers and no interpreter shutdown: Ray's would wait on a cluster the runner
+    has killed. (A fresh clone's suite once saw a `train` that had printed this line end by
+    SIGINT, -2, instead of 130; not reproduced in 7 more runs of that test. Exiting here leaves
+    no shutdown for it.)"""
+    if _EXIT_CODE["code"] != 130 and exc == "interrupted":
+        exc = "terminated"
     print(f"harl-aim: {exc}", file=sys.stderr, flush=True)
     sys.stdout.flush()
-    os._exit(130)
+    os._exit(_EXIT_CODE["code"])
 
 
 def _cmd_scenario_build(ns: argparse.Namespace) -> None:
@@ -489,6 +507,8 @@ def _cmd_train(ns: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # an inherited SIG_IGN is honoured
+        signal.signal(signal.SIGTERM, _terminated)
     try:
         ns = _parser().parse_args(argv)
         if getattr(ns, "out", None) is not None and ns.command != "plot-training":
