@@ -9,11 +9,19 @@ every agent per lower step) and train's defaults for the rest unless given. Firs
 the policies' actions, not timed, fill the memories with at least a batch each (the learning
 starts when every memory holds one); the next epoch, timed, learns at every decision. No checkpoint
 is written. The last line is `sim_s_per_wall_s=<value>` of the timed epoch.
+
+Before it, `ceiling` bounds what this CPU can give at these settings: the floating-point
+operations of one update of the group (counted by torch's FlopCounterMode) at the rate of one
+batched product of the first layers' shape on one thread, times every core, plus the core time
+the epoch spent outside the updates (SUMO, observations, inference), per simulated second as
+the headline counts them (the warm-up included). It assumes perfect use of every core, so a
+figure above it cannot be measured here.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import tempfile
 import time
@@ -75,8 +83,45 @@ def main() -> None:
         if name in parts:
             print(f"  {name:<10} {parts[name]:7.1f} s  {100 * parts[name] / wall:5.1f} % of "
                   "the wall time")
+    print(ceiling(trainer, sac, parts, simulated, updates))
     print(f"updates_per_s={updates / wall:.1f}")
     print(f"sim_s_per_wall_s={simulated / wall:.2f}")
+
+
+def ceiling(trainer: Trainer, sac: SACConfig, parts: dict[str, float], simulated: float,
+            updates: int) -> str:
+    """The line bounding the simulated seconds per wall second on this CPU (module doc)."""
+    import torch
+    from torch.utils.flop_counter import FlopCounterMode
+
+    learner, members = trainer.learner, len(trainer.agents_of)
+    batches = [trainer.memories[a].sample(sac.batch_size) for a in trainer.agents_of]
+    with FlopCounterMode(display=False) as counter:
+        learner.update_group(batches)
+    flops = counter.get_total_flops()
+    dtype = torch.bfloat16 if learner.bfloat16 else torch.float32
+    x = torch.randn(members, sac.batch_size, learner.n_obs, dtype=dtype)
+    w = torch.randn(members, learner.n_obs, sac.hidden, dtype=dtype)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        torch.bmm(x, w)
+        reps, started = 0, time.perf_counter()
+        while time.perf_counter() - started < 1.0:
+            torch.bmm(x, w)
+            reps += 1
+        rate = 2 * x.numel() * sac.hidden * reps / (time.perf_counter() - started)
+    finally:
+        torch.set_num_threads(threads)
+    cores = os.cpu_count() or 1
+    outside = sum(parts.get(name, 0.0) for name in ("sumo", "observe", "inference"))
+    per_sim_s = updates / members / simulated * flops / rate + outside / simulated
+    bound = cores / per_sim_s if per_sim_s > 0 else math.inf
+    return (f"  ceiling    {bound:7.2f} sim s per wall s on {cores} core(s): "
+            f"{flops / 1e9:.2f} GFLOP per update of the {members} agents at "
+            f"{rate / 1e9:.1f} GFLOP/s per core ({dtype}), {updates / members / simulated:.2f} "
+            f"updates per simulated s, plus {outside / simulated:.3f} core-s per simulated s "
+            "outside the updates")
 
 
 if __name__ == "__main__":
