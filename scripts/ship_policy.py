@@ -12,6 +12,7 @@ shield), into harl_aim/policies/harl-shield, with that controller's runs as its 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import shutil
 import subprocess
@@ -40,8 +41,14 @@ def main() -> int:
     source = args.run / "policy.pt" if args.last else trained_policy(args.run)
     data = checkpoint.load(source, args.method)
     info = data["info"]
-    last = checkpoint.load(args.run / "checkpoints" / "last.pt", args.method)
-    wall = sum(row["wall_s"] for row in last["history"])
+    # the budget from the log, which a run folder keeps beside its policies: the resumable
+    # checkpoint (GBs of replay memories) is not needed to ship, and a kept candidate has none
+    with open(args.run / "train.csv", newline="") as f:
+        log = list(csv.DictReader(f))
+    if not log:
+        p.error(f"{args.run / 'train.csv'} holds no epoch")
+    wall = sum(float(row["wall_s"]) for row in log)
+    epochs, decisions = int(log[-1]["epoch"]), int(float(log[-1]["decisions"]))
     commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                             check=False).stdout.strip()
     evaluation = {}
@@ -62,8 +69,8 @@ def main() -> int:
         "method": args.method, "controller": name, "source": str(source),
         "epoch": info.get("epoch"),
         "settings": info.get("train") and {k: info[k] for k in ("train", "scenario", "sac")},
-        "training": {"epochs": last["epoch"], "lower_steps": last["decisions"],
-                     "simulated_s": last["epoch"] * info["train"]["episode_length"],
+        "training": {"epochs": epochs, "lower_steps": decisions,
+                     "simulated_s": epochs * info["train"]["episode_length"],
                      "wall_s": round(wall, 1)},
         "trained_at_commit": args.trained_at, "shipped_at_commit": commit,
         "evaluation": evaluation})
