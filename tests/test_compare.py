@@ -94,6 +94,7 @@ def _as_from_a_terminal() -> None:
     # a suite run as a background job (`pytest &`, nohup) starts with SIGINT ignored, and a
     # child inherits that: it would never see the Ctrl-C (it ran on, exit 0, or past the timeout)
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _still_running(session: int) -> list[str]:
@@ -104,8 +105,12 @@ def _still_running(session: int) -> list[str]:
 
 
 @pytest.mark.sumo
-@pytest.mark.parametrize("when", ["starting", "running"])
-def test_ctrl_c_leaves_no_half_written_results(tmp_path, when):
+@pytest.mark.parametrize("when, sig", [("starting", signal.SIGINT), ("running", signal.SIGINT),
+                                       ("running", signal.SIGTERM)])
+def test_ctrl_c_leaves_no_half_written_results(tmp_path, when, sig):
+    """Ctrl-C (SIGINT to the terminal's process group) or `kill PID` (SIGTERM to the command
+    alone: Ray's own handler for it, which ended the process with a stack trace and left the
+    scratch folders, is replaced by ours once Ray is up)."""
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "harl_aim.cli", "compare", "--no-progress", "--methods",
@@ -125,9 +130,12 @@ def test_ctrl_c_leaves_no_half_written_results(tmp_path, when):
                 assert time.time() < deadline, "no run started in 180 s"
                 time.sleep(0.5)
             time.sleep(2.0)
-        os.killpg(proc.pid, signal.SIGINT)
+        if sig == signal.SIGINT:
+            os.killpg(proc.pid, sig)
+        else:
+            os.kill(proc.pid, sig)
         _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 130, err
+        assert proc.returncode == 128 + sig, err
         assert err.strip().splitlines() == [
             "harl-aim: interrupted; 0 of 2 runs are complete, the same command continues"], err
         assert _still_running(proc.pid) == []

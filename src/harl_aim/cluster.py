@@ -4,6 +4,7 @@ run per task) and `train --workers` (one simulation worker per actor)."""
 from __future__ import annotations
 
 import os
+import signal
 import socket
 
 from harl_aim.errors import UsageError
@@ -29,6 +30,10 @@ def init_ray(workers: int, address: str | None):
 
     import ray
 
+    # Ray's core installs a C++ handler for SIGTERM that prints a stack trace and ends the
+    # process where it is: the command's own handler (the CLI's, which cleans up as Ctrl-C
+    # does) is put back once Ray is up
+    on_term = signal.getsignal(signal.SIGTERM)
     if address:
         ray.init(address=address, logging_level=logging.ERROR, log_to_driver=False)
     else:
@@ -36,4 +41,6 @@ def init_ray(workers: int, address: str | None):
         # by a `ray start` in /tmp/ray, which would refuse num_cpus
         ray.init(address="local", num_cpus=workers, include_dashboard=False,
                  logging_level=logging.ERROR, log_to_driver=False)
+    if callable(on_term):
+        signal.signal(signal.SIGTERM, on_term)
     return ray
