@@ -82,3 +82,26 @@ def test_every_vehicle_takes_its_own_movements_link_where_a_lane_has_two_into_on
             assert [sim.lanes.ids[c] for c in snap.lane[off]] == lanes, snap.time
             inside += sum(lane.startswith(":") for lane in lanes)
     assert inside > 100
+
+
+def test_a_run_leaves_nothing_in_the_temporary_directory(tmp_path, monkeypatch):
+    """SUMO's tripinfo output goes to a scratch folder, read and removed when the run closes:
+    whether anyone asks for the time losses or not, and when the run ends by an exception."""
+    import tempfile
+
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.5), tmp_path / "sc",
+                        end_time=60.0, seed=3)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    with Simulation(sc) as sim:
+        while sim.time < 59.0:
+            sim.step()
+        assert next(p.name for p in scratch.iterdir()).startswith("harl-aim-")
+    assert list(scratch.iterdir()) == []
+    losses = sim.trip_time_loss()  # read at the close, after the folder went
+    assert losses and all(v >= 0.0 for v in losses.values())
+    with pytest.raises(KeyError, match="stopped"), Simulation(sc) as sim:
+        sim.step()
+        raise KeyError("stopped")
+    assert list(scratch.iterdir()) == []

@@ -131,7 +131,7 @@ class Rollout:
     def close(self) -> None:
         if self.sim is not None:
             self.sim.close()
-            time_loss = self.sim.trip_time_loss()  # also removes the run's scratch files
+            time_loss = self.sim.trip_time_loss()
             if self.recorder is not None:
                 self.recorder.set_time_loss(time_loss)
             self.sim = None

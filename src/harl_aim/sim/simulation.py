@@ -88,6 +88,8 @@ class Simulation:
             self._scratch = Path(tempfile.mkdtemp(prefix="harl-aim-"))
             options["tripinfo-output"] = str(self._scratch / "tripinfo.xml")
         self._tripinfo = Path(options["tripinfo-output"])
+        self._time_loss: dict[int, float] | Exception | None = None
+        """The trips' time losses, read from the tripinfo output at `close()`."""
         cfg = scenario.sumocfg_signalized if signalized else scenario.sumocfg
         self._cmd = [binary("sumo-gui" if gui else "sumo"), "-c", str(Path(cfg))]
         for key, value in options.items():
@@ -162,22 +164,34 @@ class Simulation:
                                           for link in links])
 
     def close(self) -> None:
+        """End SUMO, which writes its tripinfo output as it ends; read the trips' time losses
+        from it, and remove the scratch folder that held it. Whoever reads them or not, and
+        however the run ended (a `with` block left by an exception), nothing of the run stays
+        in the temporary directory: until session 19 the folder went only with a call of
+        `trip_time_loss`, and every test or bench that drove a `Simulation` itself left one."""
         global _libsumo_busy
         if self._sumo is not None:
             self._sumo.close()
             if self._backend == "libsumo":
                 _libsumo_busy = False
             self._sumo = None
+            try:
+                self._time_loss = {vehicle_index(t.get("id")): float(t.get("timeLoss"))
+                                   for t in ET.parse(self._tripinfo).getroot().iter("tripinfo")}
+            except (ET.ParseError, OSError) as exc:  # raised where the figures are asked for
+                self._time_loss = exc
+        if self._scratch is not None:
+            shutil.rmtree(self._scratch, ignore_errors=True)
+            self._scratch = None
 
     def trip_time_loss(self) -> dict[int, float]:
-        """SUMO's time loss [s] of every completed trip, from its tripinfo output; call it
-        after `close()` (SUMO writes the file as it ends). Removes the scratch folder."""
-        try:
-            return {vehicle_index(t.get("id")): float(t.get("timeLoss"))
-                    for t in ET.parse(self._tripinfo).getroot().iter("tripinfo")}
-        finally:
-            if self._scratch is not None:
-                shutil.rmtree(self._scratch, ignore_errors=True)
+        """SUMO's time loss [s] of every completed trip, from its tripinfo output, as read when
+        the run closed: call it after `close()`."""
+        if self._time_loss is None:
+            raise RuntimeError("trip_time_loss() needs a run that started and closed")
+        if isinstance(self._time_loss, Exception):
+            raise self._time_loss
+        return self._time_loss
 
     @property
     def time(self) -> float:
