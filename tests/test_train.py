@@ -147,13 +147,21 @@ def test_train_on_a_users_net_and_its_policy_runs_there_only(tmp_path):
 def test_workers_on_ray_train_the_same_kind_of_policy(tmp_path):
     """`--workers 1`: the episodes run in a Ray worker while this process learns; the log, the
     policy and the number of updates per decision are those of the in-process trainer."""
+    import tempfile
+
     logs = {}
+    scratch = Path(tempfile.gettempdir())
+    before = set(scratch.glob("harl-collect-*"))
     for workers in ("0", "1"):
         out = tmp_path / f"w{workers}"
         # batches of 4: the junction agents' memories hold one during epoch 2
         res = _train(out, "--epochs", "2", "--batch-size", "4", "--workers", workers,
                      "--mix-flows", "900,1200", timeout=300)
         assert res.returncode == 0, res.stderr
+    # the worker's scratch folder went with it (before, every run left a harl-collect-*)
+    assert set(scratch.glob("harl-collect-*")) <= before
+    for workers in ("0", "1"):
+        out = tmp_path / f"w{workers}"
         header, *rows = (out / "train.csv").read_text().splitlines()
         logs[workers] = [dict(zip(header.split(","), r.split(","))) for r in rows]
         data = torch.load(out / "policy.pt", weights_only=True)

@@ -21,6 +21,7 @@ lag the weights a little.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import csv
 import dataclasses
@@ -289,6 +290,10 @@ class Trainer:
         if self.pool:
             import ray
 
+            # each worker's scratch folder goes before the worker does (a worker killed by
+            # the shutdown cleans up nothing: every `train --workers` left one in /tmp)
+            with contextlib.suppress(Exception):  # a dead worker leaves its folder, no more
+                ray.get([w.discard.remote() for w in self.pool], timeout=60)
             self.pool = []
             ray.shutdown()
 
@@ -428,6 +433,11 @@ class RemoteCollector(Collector):
                      explore: bool) -> Chunk:
         self.set_weights(weights)
         return self.collect(decisions, explore)
+
+    def discard(self) -> None:
+        """End the episode and remove this worker's scratch folder: the trainer's last call."""
+        self.close()
+        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def _or_inf(x: float) -> float:
