@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from harl_aim.control.learned import shipped_policy
+from harl_aim.errors import UsageError
 from harl_aim.io import atomic_write_json
 from harl_aim.rl import checkpoint
 from harl_aim.rl.process import LEARNED_METHODS
@@ -79,5 +80,14 @@ def main() -> int:
     return 0
 
 
+def run() -> int:
+    """`main`, with a missing or broken run folder as one line and exit 2, before any copy."""
+    try:
+        return main()
+    except (UsageError, OSError, KeyError, ValueError) as exc:
+        print(f"ship_policy: {exc}", file=sys.stderr)
+        return 2
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run())
