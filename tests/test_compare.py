@@ -243,3 +243,28 @@ def test_a_complete_run_is_known_by_its_policy_digest_not_its_path(tmp_path):
     retrained = {**config, "policy": {"path": "/one/clone/policy.pt", "sha256": "cd34"}}
     assert reusable(tmp_path, retrained) is None
     assert reusable(tmp_path, {**config, "run": {"method": "harl", "seed": 2}}) is None
+
+
+def test_a_run_recorded_before_the_clearance_setting_is_reused_at_clearance_0_only(tmp_path):
+    """A record without the table's clearance was made at 0: it is the same run as one at 0,
+    and not one at 2.3 m."""
+    import dataclasses
+
+    from harl_aim.evaluate import RESULT_FILES, reusable
+    from harl_aim.metrics.aggregate import Summary
+
+    table = {"arrival": "speed", "horizon": 100, "slot_length": 0.1}
+    old = {"run": {"method": "harl", "seed": 1}, "demand": "poisson",
+           "controller": {"decision": {"hold_rule": 1, "reservation": table}}}
+    summary = {f.name: 1 for f in dataclasses.fields(Summary)}
+    for name in RESULT_FILES:
+        (tmp_path / name).write_text("")
+    (tmp_path / "config.json").write_text(json.dumps(old))
+    (tmp_path / "metrics.json").write_text(json.dumps(summary))
+
+    def at(clearance):
+        return {**old, "controller": {"decision": {"hold_rule": 1, "reservation":
+                                                   {**table, "clearance": clearance}}}}
+
+    assert reusable(tmp_path, at(0.0)) == Summary(**summary)
+    assert reusable(tmp_path, at(2.3)) is None

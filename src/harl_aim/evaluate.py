@@ -191,12 +191,23 @@ def _same_run(config: dict) -> dict:
     return {**config, "policy": {k: v for k, v in config["policy"].items() if k != "path"}}
 
 
+def _with_settings_added_since(stored: dict) -> dict:
+    """A record from before a setting existed, read with the value that setting has when a run
+    leaves it out: arrivals were Poisson before demand files, and a learned method's expected
+    table had no clearance (0, as policy files without one mean) before it was a setting."""
+    stored = {"demand": "poisson", **stored}
+    table = stored.get("controller", {}).get("decision", {}).get("reservation")
+    if isinstance(table, dict) and "clearance" not in table:
+        decision = {**stored["controller"]["decision"], "reservation": {**table, "clearance": 0.0}}
+        stored = {**stored, "controller": {**stored["controller"], "decision": decision}}
+    return stored
+
+
 def reusable(out: Path, config: dict, traced: bool = False) -> Summary | None:
     """The summary of the complete run in `out` when it was made with exactly `config`
     (`run_config`'s record; and traced, if `traced`), else None."""
     try:
-        # a folder from before demand files recorded none: its arrivals were Poisson
-        stored = {"demand": "poisson", **json.loads((out / "config.json").read_text())}
+        stored = _with_settings_added_since(json.loads((out / "config.json").read_text()))
         if _same_run(stored) != _same_run(json.loads(json.dumps(config))):
             return None
         metrics = json.loads((out / "metrics.json").read_text())
