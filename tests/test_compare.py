@@ -245,15 +245,18 @@ def test_a_complete_run_is_known_by_its_policy_digest_not_its_path(tmp_path):
     assert reusable(tmp_path, {**config, "run": {"method": "harl", "seed": 2}}) is None
 
 
-def test_a_run_recorded_before_the_clearance_setting_is_reused_at_clearance_0_only(tmp_path):
-    """A record without the table's clearance was made at 0: it is the same run as one at 0,
-    and not one at 2.3 m."""
+def test_a_run_recorded_before_a_table_setting_is_reused_at_its_default_only(tmp_path):
+    """A record without the table's clearance or order was made at their defaults (no
+    clearance, the paper's order): it is the same run as one at those, and not one at 2.3 m or
+    in another order."""
     import dataclasses
 
     from harl_aim.evaluate import RESULT_FILES, reusable
     from harl_aim.metrics.aggregate import Summary
+    from harl_aim.reservation.table import ReservationConfig
 
-    table = {"arrival": "speed", "horizon": 100, "slot_length": 0.1}
+    now = dataclasses.asdict(ReservationConfig())
+    table = {k: v for k, v in now.items() if k not in ("clearance", "order")}
     old = {"run": {"method": "harl", "seed": 1}, "demand": "poisson",
            "controller": {"decision": {"hold_rule": 1, "reservation": table}}}
     summary = {f.name: 1 for f in dataclasses.fields(Summary)}
@@ -262,9 +265,10 @@ def test_a_run_recorded_before_the_clearance_setting_is_reused_at_clearance_0_on
     (tmp_path / "config.json").write_text(json.dumps(old))
     (tmp_path / "metrics.json").write_text(json.dumps(summary))
 
-    def at(clearance):
-        return {**old, "controller": {"decision": {"hold_rule": 1, "reservation":
-                                                   {**table, "clearance": clearance}}}}
+    def at(**changes):
+        return {**old, "controller": {"decision": {"hold_rule": 1,
+                                                   "reservation": {**now, **changes}}}}
 
-    assert reusable(tmp_path, at(0.0)) == Summary(**summary)
-    assert reusable(tmp_path, at(2.3)) is None
+    assert reusable(tmp_path, at()) == Summary(**summary)
+    assert reusable(tmp_path, at(clearance=2.3)) is None
+    assert reusable(tmp_path, at(order="entered")) is None

@@ -171,3 +171,44 @@ def test_earliest_arrival_accelerates_then_cruises():
     np.testing.assert_allclose(t, [0.0, 0.0, np.sqrt(2 * 8 / 2.5), 6.0, 100 / 15])
     with pytest.raises(Exception, match="arrival"):
         ReservationConfig(arrival="soon")
+
+
+def test_entered_order_puts_the_vehicles_inside_the_junction_first():
+    """A has crossed its stop line, but its point lies farther on its path than B's on B's, so
+    the paper assigns B first (9.5 m from its last point against 10 m) and A clashes; in the
+    `entered` order A, who can no longer stop short of the junction, comes first and B, still
+    before its line, clashes."""
+    points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
+                            np.array([[12.0], [3.0]]))
+    movement, dist, speed = np.array([0, 1]), np.array([-2.0, 6.5]), np.array([5.0, 5.0])
+    paper = build_table(points, movement, dist, speed, 5.0, CFG)
+    assert list(paper.rank) == [1, 0] and list(paper.clash) == [True, False]
+    entered = build_table(points, movement, dist, speed, 5.0,
+                          ReservationConfig(order="entered"))
+    assert list(entered.rank) == [0, 1] and list(entered.clash) == [False, True]
+    with pytest.raises(ValueError, match="order"):
+        ReservationConfig(order="arrival")
+
+
+def test_window_yielding_hvs_books_a_standing_hv_at_d_over_v_and_a_moving_one_by_window():
+    """The case above with A an HV: standing, it is yielding, so it gets the paper's d/v and B
+    goes clear; the same HV moving keeps its window and B clashes; a CAV standing there keeps
+    its window too. A standing HV on the point still holds it."""
+    from harl_aim.scenario.config import VehicleSpec
+    cfg = ReservationConfig(arrival="window-yielding-hvs")
+    builder = ReservationBuilder(one_point(), cfg, VehicleSpec())
+    movement, dist = np.array([0, 1]), np.array([3.0, 15.0])
+    standing_hv = builder.build(movement, dist, np.array([0.0, 10.0]), 5.0, None,
+                                np.array([True, False]))
+    assert not standing_hv.clash.any() and not standing_hv.clashed.any()
+    moving_hv = builder.build(movement, dist, np.array([0.5, 10.0]), 5.0, None,
+                              np.array([True, False]))
+    assert list(moving_hv.clash) == [False, True]
+    standing_cav = builder.build(movement, dist, np.array([0.0, 10.0]), 5.0, None,
+                                 np.array([False, False]))
+    assert list(standing_cav.clash) == [False, True]
+    on_point = builder.build(movement, np.array([-6.0, 15.0]), np.array([0.0, 10.0]), 5.0,
+                             None, np.array([True, False]))
+    assert (on_point.holder[0] == 0).all() and list(on_point.clash) == [False, True]
+    with pytest.raises(ValueError, match="HVs"):
+        builder.build(movement, dist, np.array([0.0, 10.0]), 5.0)

@@ -20,6 +20,7 @@ from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
 from harl_aim.metrics.collisions import collision_rows, collisions_csv
 from harl_aim.metrics.recorder import DEADLOCK_AFTER_S
 from harl_aim.metrics.trace import Trace
+from harl_aim.reservation.table import ReservationConfig as TableConfig
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
 from harl_aim.scenario.config import VehicleSpec
 from harl_aim.scenario.demand import read_demand_file
@@ -194,11 +195,13 @@ def _same_run(config: dict) -> dict:
 def _with_settings_added_since(stored: dict) -> dict:
     """A record from before a setting existed, read with the value that setting has when a run
     leaves it out: arrivals were Poisson before demand files, and a learned method's expected
-    table had no clearance (0, as policy files without one mean) before it was a setting."""
+    table had each setting added since at its default (the behaviour from before it: no
+    clearance, the paper's order), as policy files without one mean."""
     stored = {"demand": "poisson", **stored}
     table = stored.get("controller", {}).get("decision", {}).get("reservation")
-    if isinstance(table, dict) and "clearance" not in table:
-        decision = {**stored["controller"]["decision"], "reservation": {**table, "clearance": 0.0}}
+    if isinstance(table, dict):
+        table = {**dataclasses.asdict(TableConfig()), **table}
+        decision = {**stored["controller"]["decision"], "reservation": table}
         stored = {**stored, "controller": {**stored["controller"], "decision": decision}}
     return stored
 

@@ -26,6 +26,14 @@ reach the point (accelerating from its speed at the vehicles' acceleration up to
 speed) and still ends it at (d + l)/v, so the interval covers every time the vehicle may be on
 the point. Under `speed` a vehicle that stops before the junction leaves the table, clashing
 with nobody; under `window` it keeps its claim on the points ahead of it.
+`window-yielding-hvs` (docs/design.md, "Standing HVs yield") is `window` but for the HVs that
+stand still, which get the paper's d/v: under SUMO's right of way an HV that stands is yielding
+to a vehicle with the right of way, and a claim from now on would have that vehicle wait for it.
+
+`order` (beyond the paper; docs/design.md, "Who is assigned first") picks the assignment order:
+`last-point` is the paper's, closest to the last conflict point first; `entered` puts every
+vehicle already past its stop line before every vehicle not yet there, so one that has
+committed to the junction never waits on a claim of one that can still stop.
 """
 
 from __future__ import annotations
@@ -41,7 +49,8 @@ from harl_aim.scenario.netfile import NetFile
 
 #: Status of a vehicle after the table is built from a snapshot.
 ASSIGNED, HOLD, UNASSIGNED = 0, 1, 2
-ARRIVALS = ("speed", "window")
+ARRIVALS = ("speed", "window", "window-yielding-hvs")
+ORDERS = ("last-point", "entered")
 """ASSIGNED: no clash. HOLD: clashes but was assigned at the previous step, so it keeps that
 assignment (its RL action is not applied; it holds its speed). UNASSIGNED: clashes and was not
 assigned before ("conflicted and unassigned" until the next step)."""
@@ -54,11 +63,18 @@ class ReservationConfig:
     stopped_speed: float = param(0.1, "speeds below this count as this (no division by 0)",
                                  "m/s", gt=0)
     arrival: str = param("speed", "when a vehicle's interval on a point starts: speed (d/v, "
-                         "the paper) or window (the earliest time it can get there)",
+                         "the paper), window (the earliest time it can get there), or "
+                         "window-yielding-hvs (window, but d/v for an HV standing still)",
                          choices=ARRIVALS)
     clearance: float = param(0.0, "each conflict point widened along both paths to where "
                              "their centre lines are closer than this (a vehicle's width plus "
                              "a gap); 0: the paper's points", "m", ge=0, le=10)
+    order: str = param("last-point", "the assignment order: closest to the last conflict "
+                       "point first (last-point, the paper), or the vehicles inside the "
+                       "junction before those not yet in it, each group in the paper's order "
+                       "(entered)", choices=ORDERS)
+    # A field added here keeps as its default the behaviour from before it: a run's record or
+    # a policy file from before the field means the default (evaluate.reusable).
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -113,7 +129,7 @@ class ReservationBuilder:
         """`vehicles`: their acceleration and top speed give the `window` arrivals; `net`:
         its paths give a `clearance` its stretches."""
         self.cfg = cfg or ReservationConfig()
-        if self.cfg.arrival == "window" and vehicles is None:
+        if self.cfg.arrival != "speed" and vehicles is None:
             raise ValueError("window arrivals need the vehicles' acceleration and top speed")
         if self.cfg.clearance > 0 and net is None:
             raise ValueError("a clearance needs the net whose paths it widens the points along")
@@ -123,12 +139,19 @@ class ReservationBuilder:
                                                                  vehicles.max_speed)
 
     def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
-              length: float | np.ndarray,
-              assigned_before: np.ndarray | None = None) -> ReservationTable:
+              length: float | np.ndarray, assigned_before: np.ndarray | None = None,
+              is_hv: np.ndarray | None = None) -> ReservationTable:
         """M, Lc and the statuses for the vehicles of one snapshot; `assigned_before` (N,)
-        says which vehicles were assigned at the previous step."""
+        says which vehicles were assigned at the previous step, `is_hv` (N,) which are HVs
+        (needed by `window-yielding-hvs` arrivals)."""
+        yielding = None
+        if self.cfg.arrival == "window-yielding-hvs":
+            if is_hv is None:
+                raise ValueError("window-yielding-hvs arrivals need to know which vehicles "
+                                 "are HVs")
+            yielding = np.asarray(is_hv, bool) & (np.asarray(speed) < self.cfg.stopped_speed)
         return _build(self.paths, self.cfg, movement, dist_to_stop, speed, length,
-                      assigned_before, self._reach)
+                      assigned_before, self._reach, yielding)
 
 
 def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float, max_speed: float) -> np.ndarray:
@@ -141,14 +164,22 @@ def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float, max_speed: floa
     return np.where(d <= d_top, rising, t_top + (d - d_top) / max_speed)
 
 
+_ENTERED_FIRST = 1e6
+"""[m] taken off the order key of a vehicle inside the junction: more than any path is long."""
+
+
 def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndarray,
            dist_to_stop: np.ndarray, speed: np.ndarray, length: float | np.ndarray,
            assigned_before: np.ndarray | None,
-           reach: tuple[float, float] | None = None) -> ReservationTable:
+           reach: tuple[float, float] | None = None,
+           at_speed: np.ndarray | None = None) -> ReservationTable:
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
-    rank[np.argsort(dist_to_stop + paths.last[movement], kind="stable")] = np.arange(n)
+    key = dist_to_stop + paths.last[movement]
+    if cfg.order == "entered":  # inside the junction first: past the line, dist_to_stop <= 0
+        key = np.where(dist_to_stop <= 0, key - _ENTERED_FIRST, key)
+    rank[np.argsort(key, kind="stable")] = np.arange(n)
 
     # one interval per (vehicle, conflict point on its path)
     counts = paths.count[movement]
@@ -161,6 +192,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     d_out = dist_to_stop[vehicle] + paths.leave[flat] + length[vehicle]
     v = np.maximum(speed[vehicle], cfg.stopped_speed)
     arrive = d_in / v if reach is None else earliest_arrival(d_in, speed[vehicle], *reach)
+    if reach is not None and at_speed is not None:  # these vehicles: the paper's d/v
+        arrive = np.where(at_speed[vehicle], d_in / v, arrive)
     start = np.floor(arrive / cfg.slot_length)
     end = np.floor(d_out / v / cfg.slot_length)
     keep = (d_out > 0) & (end >= 0) & (start <= horizon - 1)

@@ -133,7 +133,8 @@ class Collector:
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
                                        observation=ObservationConfig(layout=cfg.observation),
                                        reservation=ReservationConfig(arrival=cfg.arrival,
-                                                                     clearance=cfg.clearance),
+                                                                     clearance=cfg.clearance,
+                                                                     order=cfg.order),
                                        decision_period=cfg.decision_period)
         self.scenario: Scenario | None = None
         self.episode = 0

@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from harl_aim.config import FieldError, check_fields, param
-from harl_aim.reservation.table import ARRIVALS
+from harl_aim.reservation.table import ARRIVALS, ORDERS
 from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.observations import LAYOUTS
 from harl_aim.rl.process import learned_method, reward_scheme
@@ -75,13 +75,19 @@ class TrainConfig:
                            "agents' action (0; docs/design.md, 'Reward schemes')", "", ge=0,
                            le=1)
     arrival: str = param("speed", "where the expected reservation table puts a vehicle on a "
-                         "conflict point: from d/v on (speed, the paper) or from the earliest "
-                         "time it can get there (window; docs/design.md, 'Arrival windows')",
+                         "conflict point: from d/v on (speed, the paper), from the earliest "
+                         "time it can get there (window; docs/design.md, 'Arrival windows'), "
+                         "or so, but an HV standing still at d/v, as it is yielding "
+                         "(window-yielding-hvs; docs/design.md, 'Standing HVs yield')",
                          choices=ARRIVALS)
     clearance: float = param(0.0, "the expected reservation table's conflict points widened "
                              "along both paths to where their centre lines come closer than "
                              "this (a vehicle's width plus a gap; docs/design.md, 'Conflict "
                              "points with a width'); 0: the paper's points", "m", ge=0, le=10)
+    order: str = param("last-point", "the expected reservation table's assignment order: "
+                       "closest to the last conflict point first (last-point, the paper), or "
+                       "the vehicles inside the junction first (entered; docs/design.md, 'Who "
+                       "is assigned first')", choices=ORDERS)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "

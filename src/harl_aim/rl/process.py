@@ -184,7 +184,8 @@ class DecisionProcess(ABC):
     def _observe(self, snap: Snapshot) -> None:
         """Reservation table, zones, the CAVs that are agents and their observations."""
         table = self._tables.build(snap.movement, snap.dist_to_stop, snap.speed,
-                                   self.scenario.vehicles.length, self._assigned[snap.index])
+                                   self.scenario.vehicles.length, self._assigned[snap.index],
+                                   snap.is_hv)
         self._assigned[snap.index] = table.status != UNASSIGNED
         self.snap, self.table = snap, table
         self.zone = zone_of(snap.dist_to_stop, self.scenario.net.path_lengths[snap.movement],

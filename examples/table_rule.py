@@ -1,0 +1,52 @@
+"""HARL's decision process driven by a rule instead of its networks: what the paper's table
+and action spans allow at best (docs/results-learning.md, "The table's own rule").
+
+    harl-aim evaluate --method examples.table_rule:TableRule --flow 900 --hv-share 0.2 --out DIR
+    harl-aim compare --methods examples.table_rule:TableRule --checkpoint \
+        examples.table_rule:TableRule=POLICY --flows 900 --hv-share 0.2 --seeds 3 --out DIR
+
+(run from the repository's root, so that `examples` imports). Every CAV that the expected
+reservation table says clashes (it asks for a slot an earlier-assigned vehicle holds) gets the
+strongest braking its agents can ask for: upper action 0 and lower action -0.55 m/s per
+decision (1.1 m/s^2 at 0.5 s, the paper's Table 1). Every other CAV gets the strongest
+acceleration: 2.0 and +0.4. The rest is `harl`'s: zones, table, HOLD rule, decision period and
+composition of the actions, taken from the policy file (`--checkpoint`; the shipped `harl`
+policy by default), whose networks are loaded and never called.
+
+If this rule collides, no policy of the agents' action space that reads the table's clash
+signal the same way avoids those collisions; if it does not, the learned agents are what falls
+short.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from harl_aim.control.base import NO_COMMAND, Command
+from harl_aim.control.learned import LearnedController
+from harl_aim.rl.hierarchy import AGENTS
+from harl_aim.rl.process import RoleBatch
+from harl_aim.sim.snapshot import Snapshot
+
+
+class TableRule(LearnedController):
+    """Brake as hard as HARL's agents can when the table says a CAV clashes; else speed up."""
+
+    policy_method: ClassVar[str] = "harl"
+
+    def act(self, snap: Snapshot) -> Command:
+        outcomes = self.clock.feed(snap)
+        if outcomes is None:
+            return NO_COMMAND
+        self.outcomes = outcomes
+        return Command(*self.process.decide(self._rule))
+
+    def _rule(self, batch: RoleBatch) -> np.ndarray:
+        process = self.process
+        clash = np.zeros(len(process.scenario.demand), dtype=bool)  # per vehicle index
+        clash[process.snap.index] = process.table.clash  # the table's rows are the snapshot's
+        clash = clash[batch.vehicles]
+        spec = AGENTS[batch.agent]
+        return np.where(clash, spec.low, spec.high).astype(np.float32)

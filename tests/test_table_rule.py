@@ -1,0 +1,40 @@
+"""examples/table_rule.py: HARL's decision process driven by the table's clash signal alone."""
+
+from pathlib import Path
+
+import pytest
+
+from harl_aim.control.base import make_controller
+from harl_aim.evaluate import RunConfig, run_scenario
+from harl_aim.rl.hierarchy import AGENTS
+from harl_aim.scenario import ScenarioConfig, build_scenario
+
+pytestmark = pytest.mark.sumo
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_rule_brakes_every_clashing_cav_as_hard_as_its_agent_can_and_speeds_up_the_rest(
+        tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT))
+    name = "examples.table_rule:TableRule"
+    controller = make_controller(name)
+    seen = {True: 0, False: 0}
+    rule = controller._rule
+
+    def checked(batch):
+        actions = rule(batch)
+        process = controller.process
+        row = {int(v): r for r, v in enumerate(process.snap.index)}
+        for vehicle, action in zip(batch.vehicles, actions):
+            clash = bool(process.table.clash[row[int(vehicle)]])
+            spec = AGENTS[batch.agent]
+            assert action == pytest.approx(spec.low if clash else spec.high)
+            seen[clash] += 1
+        return actions
+
+    controller._rule = checked
+    run = RunConfig(method=name, duration=60.0, warmup=0.0, seed=1)
+    scenario = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.2), tmp_path / "scenario",
+                              end_time=run.end_time, seed=1, step_length=run.step_length)
+    run_scenario(scenario, controller, run)
+    assert seen[True] > 0 and seen[False] > 0, seen  # both branches were taken
