@@ -1,5 +1,6 @@
-"""HARL's decision process driven by a rule instead of its networks: what the paper's table
-and action spans allow at best (docs/results-learning.md, "The table's own rule").
+"""HARL's decision process driven by a rule instead of its networks: what the expected
+reservation table's clash signal is worth without learning (docs/design.md, "The table's own
+rule"; measured in docs/results-learning.md).
 
     harl-aim evaluate --method examples.table_rule:TableRule --flow 900 --hv-share 0.2 --out DIR
     harl-aim compare --methods examples.table_rule:TableRule --checkpoint \
@@ -13,9 +14,9 @@ acceleration: 2.0 and +0.4. The rest is `harl`'s: zones, table, HOLD rule, decis
 composition of the actions, taken from the policy file (`--checkpoint`; the shipped `harl`
 policy by default), whose networks are loaded and never called.
 
-If this rule collides, no policy of the agents' action space that reads the table's clash
-signal the same way avoids those collisions; if it does not, the learned agents are what falls
-short.
+Where this rule, which brakes as soon as the table sees a clash, collides as often as a learned
+policy, the table's signal is what falls short, not the learning; where it is safe, a policy
+has a signal to learn from.
 """
 
 from __future__ import annotations
