@@ -38,3 +38,17 @@ def test_the_rule_brakes_every_clashing_cav_as_hard_as_its_agent_can_and_speeds_
                               end_time=run.end_time, seed=1, step_length=run.step_length)
     run_scenario(scenario, controller, run)
     assert seen[True] > 0 and seen[False] > 0, seen  # both branches were taken
+
+
+def test_table_probe_refuses_a_missing_policy_and_bad_times_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    probe = [sys.executable, str(ROOT / "scripts" / "table_probe.py")]
+    policy = tmp_path / "policy.pt"
+    for args, says in (([str(policy)], "is not a policy file"),
+                       ([str(ROOT / "src/harl_aim/policies/harl/policy.pt"), "--until", "100"],
+                        "--until > 300 s")):
+        proc = subprocess.run(probe + args, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2 and says in proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1
