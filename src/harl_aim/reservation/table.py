@@ -172,7 +172,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            dist_to_stop: np.ndarray, speed: np.ndarray, length: float | np.ndarray,
            assigned_before: np.ndarray | None,
            reach: tuple[float, float] | None = None,
-           at_speed: np.ndarray | None = None) -> ReservationTable:
+           yielding: np.ndarray | None = None) -> ReservationTable:
+    """`yielding` (N,): vehicles booked at the paper's d/v whatever `reach` says."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -192,8 +193,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     d_out = dist_to_stop[vehicle] + paths.leave[flat] + length[vehicle]
     v = np.maximum(speed[vehicle], cfg.stopped_speed)
     arrive = d_in / v if reach is None else earliest_arrival(d_in, speed[vehicle], *reach)
-    if reach is not None and at_speed is not None:  # these vehicles: the paper's d/v
-        arrive = np.where(at_speed[vehicle], d_in / v, arrive)
+    if yielding is not None:
+        arrive = np.where(yielding[vehicle], d_in / v, arrive)
     start = np.floor(arrive / cfg.slot_length)
     end = np.floor(d_out / v / cfg.slot_length)
     keep = (d_out > 0) & (end >= 0) & (start <= horizon - 1)
