@@ -23,12 +23,8 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import numpy as np
-
 from harl_aim.control.base import NO_COMMAND, Command
 from harl_aim.control.learned import LearnedController
-from harl_aim.rl.hierarchy import AGENTS
-from harl_aim.rl.process import RoleBatch
 from harl_aim.sim.snapshot import Snapshot
 
 
@@ -42,12 +38,4 @@ class TableRule(LearnedController):
         if outcomes is None:
             return NO_COMMAND
         self.outcomes = outcomes
-        return Command(*self.process.decide(self._rule))
-
-    def _rule(self, batch: RoleBatch) -> np.ndarray:
-        process = self.process
-        clash = np.zeros(len(process.scenario.demand), dtype=bool)  # per vehicle index
-        clash[process.snap.index] = process.table.clash  # the table's rows are the snapshot's
-        clash = clash[batch.vehicles]
-        spec = AGENTS[batch.agent]
-        return np.where(clash, spec.low, spec.high).astype(np.float32)
+        return Command(*self.process.decide(self.process.table_rule))

@@ -12,7 +12,9 @@ figures of docs/results-learning.md, "The table's own rule"):
         speed and HV share), averaged over the samples.
 
 POLICY is a `harl` policy file; its decision settings (table, HOLD rule, period) are used and
-its networks are not. Seed 1, the default net, no warm-up. Run from the repository's root.
+its networks are not. Seed 1, the default net, no warm-up; the arrivals are those of a
+`harl-aim evaluate` run at seed 1 with the default warm-up and duration (they depend on where
+the demand ends), so `--at` looks inside that run. Run from the repository's root.
 """
 
 from __future__ import annotations
@@ -44,22 +46,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--flow", type=float, default=900.0, help="[veh/lane/h]")
     p.add_argument("--hv-share", type=float, default=0.2)
     p.add_argument("--at", type=float, help="list the vehicles near the line at this time [s]")
+    p.add_argument("--near", type=float, default=40.0,
+                   help="--at lists the vehicles this close to their line [m]")
     p.add_argument("--until", type=float, default=900.0, help="simulate this long [s]")
     p.add_argument("--every", type=float, default=10.0, help="sample period [s]")
     args = p.parse_args(argv)
     if not args.policy.is_file():
         print(f"table_probe: {args.policy} is not a policy file", file=sys.stderr)
         return 2
-    if (args.at is not None and args.at <= 0) or args.until <= SAMPLES_FROM_S or args.every <= 0:
-        print(f"table_probe: --at must be > 0, --until > {SAMPLES_FROM_S:g} s and --every > 0",
-              file=sys.stderr)
+    if (args.at is not None and args.at <= 0) or args.until <= SAMPLES_FROM_S or args.every <= 0 \
+            or args.near <= 0:
+        print(f"table_probe: --at must be > 0, --until > {SAMPLES_FROM_S:g} s, --every > 0 and "
+              "--near > 0", file=sys.stderr)
         return 2
     controller = make_controller(RULE, str(args.policy))
     end = args.at + MAX_PERIOD_S if args.at is not None else args.until  # a decision comes
     run = RunConfig(method=RULE, duration=end, warmup=0.0, seed=1)
+    demand_end = max(run.end_time, RunConfig(method=RULE).end_time)  # evaluate's arrivals
     with tempfile.TemporaryDirectory() as tmp:
         scenario = build_scenario(ScenarioConfig(flow=args.flow, hv_share=args.hv_share),
-                                  Path(tmp) / "scenario", end_time=run.end_time, seed=1,
+                                  Path(tmp) / "scenario", end_time=demand_end, seed=1,
                                   step_length=run.step_length)
         names = [m.name for m in scenario.net.movements]
         samples: list[tuple[float, ...]] = []
@@ -70,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             if process is None or process.snap is not snap or snap.time < due[0]:
                 return  # the table is built at decisions only: look at the one due
             if args.at is not None:
-                _list_near(process.table, snap, names)
+                _list_near(process.table, snap, names, args.near)
                 due[0] = np.inf
             else:
                 samples.append(_claims(process.table, snap, process.config.control_zone))
@@ -86,9 +92,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _list_near(table, snap: Snapshot, names: list[str]) -> None:
-    near = np.flatnonzero(snap.dist_to_stop < 40.0)
-    print(f"t = {snap.time:.1f} s, the vehicles within 40 m of their line, in assignment order:")
+def _list_near(table, snap: Snapshot, names: list[str], near_m: float) -> None:
+    near = np.flatnonzero(snap.dist_to_stop < near_m)
+    print(f"t = {snap.time:.1f} s, the vehicles within {near_m:g} m of their line, in "
+          "assignment order:")
     for r in near[np.argsort(table.rank[near])]:
         print(f"  {'HV ' if snap.is_hv[r] else 'CAV'} {names[snap.movement[r]]:28s} "
               f"d = {snap.dist_to_stop[r]:6.1f} m  v = {snap.speed[r]:5.2f} m/s  "

@@ -1,5 +1,7 @@
 """Algorithm 1 (the expected reservation table) on hand-made cases, then its invariants."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -212,3 +214,83 @@ def test_window_yielding_hvs_books_a_standing_hv_at_d_over_v_and_a_moving_one_by
     assert (on_point.holder[0] == 0).all() and list(on_point.clash) == [False, True]
     with pytest.raises(ValueError, match="HVs"):
         builder.build(movement, dist, np.array([0.0, 10.0]), 5.0)
+
+
+def test_go_now_claims_end_when_going_now_would_leave_the_point():
+    """A, a CAV standing 3 m before its line, is assigned first. Under the paper's claim it
+    holds the point from when it could get there to (d + l)/v at the stopped speed, past the
+    horizon, so B, arriving at 10 m/s, clashes; under `go-now` A can still stop, so it holds
+    the point from when it could get there (8 m from rest at 2.5 m/s^2: slot 25) until going
+    now at 1.875 m/s^2 would have taken it 13 m (slot 37), and B, there from slot 46, is clear,
+    holding it only until it would have left going now (slot 51). An HV standing there (with
+    window arrivals), which the table cannot start, and A past its line, which can no longer
+    stop, keep the long claim; a turn's lower speed limit makes the claim longer."""
+    from harl_aim.scenario.config import VehicleSpec
+    movement, dist, cav = np.array([0, 1]), np.array([3.0, 60.0]), np.array([False, False])
+    net = SimpleNamespace(junction_speeds=np.full(3, 20.0))  # no turn slower than the cars
+    paper = ReservationBuilder(one_point(), ReservationConfig(arrival="window"), VehicleSpec())
+    go_now = ReservationBuilder(one_point(), ReservationConfig(arrival="window", claim="go-now"),
+                                VehicleSpec(), net)
+    standing = np.array([0.0, 10.0])
+    assert list(paper.build(movement, dist, standing, 5.0, None, cav).clash) == [False, True]
+    table = go_now.build(movement, dist, standing, 5.0, None, cav)
+    assert not table.clash.any()
+    assert list(np.flatnonzero(table.holder[0] == 0)) == list(range(25, 38))
+    assert list(np.flatnonzero(table.holder[0] == 1)) == list(range(46, 52))
+    hv = go_now.build(movement, dist, standing, 5.0, None, np.array([True, False]))
+    assert list(hv.clash) == [False, True]
+    inside = go_now.build(movement, np.array([-2.0, 60.0]), np.array([1.0, 10.0]), 5.0, None,
+                          cav)
+    assert list(inside.clash) == [False, True]  # past its line A is committed: 8 m at 1 m/s
+    slow_turn = ReservationBuilder(one_point(), ReservationConfig(claim="go-now"),
+                                   VehicleSpec(), SimpleNamespace(junction_speeds=np.full(3, 5.0)))
+    capped = slow_turn.build(movement, dist, standing, 5.0, None, cav)
+    assert np.flatnonzero(capped.holder[0] == 0)[-1] == 39  # at most 5 m/s: A leaves later
+    with pytest.raises(ValueError, match="HVs"):
+        go_now.build(movement, dist, standing, 5.0)
+    with pytest.raises(ValueError, match="top speed"):
+        ReservationBuilder(one_point(), ReservationConfig(claim="go-now"))
+    with pytest.raises(ValueError, match="speed limits"):
+        ReservationBuilder(one_point(), ReservationConfig(claim="go-now"), VehicleSpec())
+
+
+def lanes_net(*lanes: str) -> SimpleNamespace:
+    """A stand-in for a net whose movement m starts from lane `lanes[m]`."""
+    return SimpleNamespace(movements=[SimpleNamespace(from_lane=la) for la in lanes])
+
+
+def test_committed_order_puts_first_the_vehicles_that_can_no_longer_stop():
+    """Neither vehicle has reached its line, so `entered` keeps the paper's order (B, 9.5 m
+    from its last point, before A, 20 m) and A clashes; but A, at 10 m/s 8 m before its line,
+    needs 20 m to stop at 2.5 m/s^2, so in the `committed` order A comes first and B, which
+    can still stop, clashes."""
+    points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
+                            np.array([[12.0], [3.0]]))
+    movement, dist, speed = np.array([0, 1]), np.array([8.0, 6.5]), np.array([10.0, 5.0])
+    for order in ("last-point", "entered"):
+        table = build_table(points, movement, dist, speed, 5.0, ReservationConfig(order=order))
+        assert list(table.rank) == [1, 0] and list(table.clash) == [True, False]
+
+    def committed(**kw):
+        return ReservationBuilder(points, ReservationConfig(order="committed", **kw), None,
+                                  lanes_net("a", "b")).build(movement, dist, speed, 5.0)
+    assert list(committed().rank) == [0, 1] and list(committed().clash) == [False, True]
+    assert list(committed(commit_decel=8.0).rank) == [1, 0]  # A stops in 6.25 m: not committed
+    with pytest.raises(ValueError, match="lanes"):
+        ReservationBuilder(points, ReservationConfig(order="committed"))
+
+
+def test_committed_order_never_puts_a_vehicle_before_the_one_ahead_on_its_lane():
+    """A (going straight, its last point 12 m in) stands 2 m before its line and B (turning
+    off, its last point 3 m in) 9 m behind it on the same lane, 14 m from its last point against
+    A's 14 m + a metre: the paper ranks B first, though B cannot get past A. The committed order
+    ranks A first; on different lanes it keeps the paper's order."""
+    points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
+                            np.array([[12.0], [3.0]]))
+    movement, dist, speed = np.array([0, 1]), np.array([3.0, 11.0]), np.zeros(2)
+    paper = build_table(points, movement, dist, speed, 5.0, CFG)
+    assert list(paper.rank) == [1, 0]
+    for lanes, rank in ((("a", "a"), [0, 1]), (("a", "b"), [1, 0])):
+        builder = ReservationBuilder(points, ReservationConfig(order="committed"), None,
+                                     lanes_net(*lanes))
+        assert list(builder.build(movement, dist, speed, 5.0).rank) == rank

@@ -33,7 +33,16 @@ to a vehicle with the right of way, and a claim from now on would have that vehi
 `order` (beyond the paper; docs/design.md, "Who is assigned first") picks the assignment order:
 `last-point` is the paper's, closest to the last conflict point first; `entered` puts every
 vehicle already past its stop line before every vehicle not yet there, so one that has
-committed to the junction never waits on a claim of one that can still stop.
+committed to the junction never waits on a claim of one that can still stop; `committed` puts
+first every vehicle that can no longer stop before its line, and never a vehicle before the
+one ahead of it on its lane (which it cannot pass).
+
+`claim` (beyond the paper; docs/design.md, "Claims for going now") picks how a CAV's interval
+ends: `speed` is the paper's (d + l)/v, which grows without bound as the CAV slows, so a CAV
+that brakes for a clash holds its points to the horizon's end; under `go-now` a CAV that can
+still stop holds each point from the earliest time it can get there until it would have left
+it going now, and so claims only what it will use if it is let go; one that can no longer stop
+keeps the paper's end.
 """
 
 from __future__ import annotations
@@ -50,7 +59,8 @@ from harl_aim.scenario.netfile import NetFile
 #: Status of a vehicle after the table is built from a snapshot.
 ASSIGNED, HOLD, UNASSIGNED = 0, 1, 2
 ARRIVALS = ("speed", "window", "window-yielding-hvs")
-ORDERS = ("last-point", "entered")
+ORDERS = ("last-point", "entered", "committed")
+CLAIMS = ("speed", "go-now")
 """ASSIGNED: no clash. HOLD: clashes but was assigned at the previous step, so it keeps that
 assignment (its RL action is not applied; it holds its speed). UNASSIGNED: clashes and was not
 assigned before ("conflicted and unassigned" until the next step)."""
@@ -73,6 +83,15 @@ class ReservationConfig:
                        "point first (last-point, the paper), or the vehicles inside the "
                        "junction before those not yet in it, each group in the paper's order "
                        "(entered)", choices=ORDERS)
+    claim: str = param("speed", "how a CAV's interval on a point ends: at (d + l)/v at its "
+                       "speed (speed, the paper), or, while it can still stop before its "
+                       "stop line at commit_decel, when going now at go_accel would have "
+                       "left the point (go-now)", choices=CLAIMS)
+    commit_decel: float = param(2.5, "the braking under which a vehicle counts as able to "
+                                "stop before its stop line (go-now claims, committed order)",
+                                "m/s^2", gt=0)
+    go_accel: float = param(1.875, "the acceleration at which a go-now claim leaves its "
+                            "points (up to its turn's speed limit)", "m/s^2", gt=0)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -129,32 +148,77 @@ class ReservationBuilder:
         """`vehicles`: their acceleration and top speed give the `window` arrivals; `net`:
         its paths give a `clearance` its stretches."""
         self.cfg = cfg or ReservationConfig()
-        if self.cfg.arrival != "speed" and vehicles is None:
-            raise ValueError("window arrivals need the vehicles' acceleration and top speed")
+        if (self.cfg.arrival != "speed" or self.cfg.claim == "go-now") and vehicles is None:
+            raise ValueError("window arrivals and go-now claims need the vehicles' "
+                             "acceleration and top speed")
         if self.cfg.clearance > 0 and net is None:
             raise ValueError("a clearance needs the net whose paths it widens the points along")
         self.paths = _PathConflictPoints(conflicts, None if self.cfg.clearance == 0 else
                                          point_extents(net, conflicts, self.cfg.clearance))
-        self._reach = None if self.cfg.arrival == "speed" else (vehicles.accel,
-                                                                 vehicles.max_speed)
+        self._reach = None if vehicles is None else (vehicles.accel, vehicles.max_speed)
+        if (self.cfg.claim == "go-now" or self.cfg.order == "committed") and net is None:
+            raise ValueError("go-now claims and the committed order need the net: its turns' "
+                             "speed limits and lanes")
+        self._go = None if self.cfg.claim != "go-now" else _GoNow(
+            vehicles.accel, vehicles.max_speed, self.cfg.go_accel,
+            np.minimum(vehicles.max_speed, net.junction_speeds))
+        self._lane = None  # per movement: an index of the lane it starts from
+        if self.cfg.order == "committed":
+            lanes = [m.from_lane for m in net.movements]
+            self._lane = np.array([sorted(set(lanes)).index(la) for la in lanes])
 
     def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
               length: float | np.ndarray, assigned_before: np.ndarray | None = None,
               is_hv: np.ndarray | None = None) -> ReservationTable:
         """M, Lc and the statuses for the vehicles of one snapshot; `assigned_before` (N,)
         says which vehicles were assigned at the previous step, `is_hv` (N,) which are HVs
-        (needed by `window-yielding-hvs` arrivals)."""
-        yielding = None
-        if self.cfg.arrival == "window-yielding-hvs":
-            if is_hv is None:
-                raise ValueError("window-yielding-hvs arrivals need to know which vehicles "
-                                 "are HVs")
-            yielding = np.asarray(is_hv, bool) & (np.asarray(speed) < self.cfg.stopped_speed)
-        return _build(self.paths, self.cfg, movement, dist_to_stop, speed, length,
-                      assigned_before, self._reach, yielding)
+        (needed by `window-yielding-hvs` arrivals and `go-now` claims)."""
+        cfg, speed = self.cfg, np.asarray(speed, dtype=float)
+        if is_hv is None and (cfg.arrival == "window-yielding-hvs" or cfg.claim == "go-now"):
+            raise ValueError(f"{cfg.arrival} arrivals and {cfg.claim} claims need to know "
+                             "which vehicles are HVs")
+        yielding = go_now = None
+        if cfg.arrival == "window-yielding-hvs":
+            yielding = np.asarray(is_hv, bool) & (speed < cfg.stopped_speed)
+        committed = dist_to_stop <= speed ** 2 / (2 * cfg.commit_decel)  # the line included
+        if cfg.claim == "go-now":
+            go_now = ~np.asarray(is_hv, bool) & ~committed
+        key = None
+        if cfg.order == "committed":
+            key = _committed_key(dist_to_stop + self.paths.last[movement], committed,
+                                 self._lane[movement], dist_to_stop)
+        return _build(self.paths, cfg, movement, dist_to_stop, speed, length,
+                      assigned_before, None if cfg.arrival == "speed" else self._reach,
+                      yielding, go_now, self._go, key)
 
 
-def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float, max_speed: float) -> np.ndarray:
+@dataclass(frozen=True)
+class _GoNow:
+    """The profile of a go-now claim: from the earliest arrival (`accel` up to `top`) to the
+    exit going at `go_accel` up to the turn's speed limit (`turn_top`, per movement)."""
+
+    accel: float
+    top: float
+    go_accel: float
+    turn_top: np.ndarray
+
+
+def _committed_key(key: np.ndarray, committed: np.ndarray, lane: np.ndarray,
+                   dist_to_stop: np.ndarray) -> np.ndarray:
+    """The committed order's sort key: the paper's `key`, less `_ENTERED_FIRST` for the
+    vehicles that can no longer stop, and then, lane by lane before the line, never less than
+    the key of a vehicle ahead."""
+    key = np.where(committed, key - _ENTERED_FIRST, key)
+    before = np.flatnonzero(dist_to_stop > 0)
+    if len(before):
+        queue = before[np.lexsort((dist_to_stop[before], lane[before]))]  # lane, then front
+        offset = lane[queue] * (4 * _ENTERED_FIRST)  # keys lie within +-2 _ENTERED_FIRST
+        key[queue] = np.maximum.accumulate(key[queue] + offset) - offset
+    return key
+
+
+def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float,
+                     max_speed: float | np.ndarray) -> np.ndarray:
     """[s] The earliest time a vehicle at speed `v` can cover `d` metres, accelerating at
     `accel` up to `max_speed` (0 where d <= 0)."""
     d, v = np.maximum(d, 0.0), np.minimum(v, max_speed)
@@ -172,12 +236,16 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            dist_to_stop: np.ndarray, speed: np.ndarray, length: float | np.ndarray,
            assigned_before: np.ndarray | None,
            reach: tuple[float, float] | None = None,
-           yielding: np.ndarray | None = None) -> ReservationTable:
-    """`yielding` (N,): vehicles booked at the paper's d/v whatever `reach` says."""
+           yielding: np.ndarray | None = None, go_now: np.ndarray | None = None,
+           go: _GoNow | None = None, key: np.ndarray | None = None) -> ReservationTable:
+    """`yielding` (N,): vehicles booked at the paper's d/v whatever `reach` says; `go_now`
+    (N,): vehicles booked by `go`'s profile; `key` (N,): the sort key of the assignment order,
+    when the builder made it (the committed order)."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
-    key = dist_to_stop + paths.last[movement]
+    if key is None:
+        key = dist_to_stop + paths.last[movement]
     if cfg.order == "entered":  # inside the junction first: past the line, dist_to_stop <= 0
         key = np.where(dist_to_stop <= 0, key - _ENTERED_FIRST, key)
     rank[np.argsort(key, kind="stable")] = np.arange(n)
@@ -195,8 +263,14 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     arrive = d_in / v if reach is None else earliest_arrival(d_in, speed[vehicle], *reach)
     if yielding is not None:
         arrive = np.where(yielding[vehicle], d_in / v, arrive)
+    leave = d_out / v
+    if go_now is not None:
+        going, v_now = go_now[vehicle], speed[vehicle]
+        arrive = np.where(going, earliest_arrival(d_in, v_now, go.accel, go.top), arrive)
+        leave = np.where(going, earliest_arrival(d_out, v_now, go.go_accel,
+                                                 go.turn_top[movement[vehicle]]), leave)
     start = np.floor(arrive / cfg.slot_length)
-    end = np.floor(d_out / v / cfg.slot_length)
+    end = np.floor(leave / cfg.slot_length)
     keep = (d_out > 0) & (end >= 0) & (start <= horizon - 1)
     vehicle, point = vehicle[keep], point[keep]
     start = np.clip(start[keep], 0, horizon - 1).astype(np.int64)

@@ -5,7 +5,8 @@ its own process (`--workers 0`), or several in Ray workers (`--workers N`), each
 its own, so that SUMO and the gradient updates run at the same time.
 
 A collector acts with the actors' weights it was last given (`set_weights`), sampled actions
-(uniform random ones while `explore` is set: the paper's random start), and pairs each agent's
+(while `explore` is set, uniform random ones, the paper's random start, or the table's rule
+with noise: `TrainConfig.start_actions`), and pairs each agent's
 decisions for a CAV with their rewards and the CAV's next state (`Transitions`). `evaluate`
 runs an evaluation episode instead: the mean actions, as `harl-aim evaluate` takes them, on a
 demand no training episode draws, nothing stored.
@@ -25,7 +26,7 @@ import torch
 
 from harl_aim.metrics import Recorder, summarize
 from harl_aim.reservation import ReservationConfig
-from harl_aim.rl.config import TrainConfig
+from harl_aim.rl.config import RULE_NOISE, TrainConfig
 from harl_aim.rl.observations import ObservationConfig
 from harl_aim.rl.process import DecisionConfig, DecisionProcess, Outcome, RoleBatch, learned_method
 from harl_aim.rl.rollout import Rollout, Shield
@@ -134,7 +135,8 @@ class Collector:
                                        observation=ObservationConfig(layout=cfg.observation),
                                        reservation=ReservationConfig(arrival=cfg.arrival,
                                                                      clearance=cfg.clearance,
-                                                                     order=cfg.order),
+                                                                     order=cfg.order,
+                                                                     claim=cfg.claim),
                                        decision_period=cfg.decision_period)
         self.scenario: Scenario | None = None
         self.episode = 0
@@ -187,7 +189,11 @@ class Collector:
         started = time.perf_counter()
         if explore:
             low, high = self._process.action_bounds(batch.agent)
-            actions = self.rng.uniform(low, high, len(batch.obs))
+            if self.cfg.start_actions == "table-rule":
+                noise = self.rng.normal(0.0, RULE_NOISE * (high - low), len(batch.obs))
+                actions = np.clip(self._process.table_rule(batch) + noise, low, high)
+            else:
+                actions = self.rng.uniform(low, high, len(batch.obs))
         elif len(batch.obs):
             sampled, _ = self.actor.act(self.agents.index(batch.agent),
                                         torch.as_tensor(batch.obs, dtype=torch.float32))

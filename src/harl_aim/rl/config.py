@@ -7,11 +7,15 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from harl_aim.config import FieldError, check_fields, param
-from harl_aim.reservation.table import ARRIVALS, ORDERS
+from harl_aim.reservation.table import ARRIVALS, CLAIMS, ORDERS
 from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.observations import LAYOUTS
 from harl_aim.rl.process import learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
+
+START_ACTIONS = ("uniform", "table-rule")
+RULE_NOISE = 0.25
+"""The table rule's start actions: Gaussian noise of this share of the action range."""
 
 PRECISIONS = ("auto", "float32", "bfloat16")
 
@@ -54,6 +58,12 @@ class TrainConfig:
     learning_starts: float = param(300.0, "simulated training time with random actions before "
                                    "the policies act and learn (the paper's start time)", "s",
                                    ge=0)
+    start_actions: str = param("uniform", "the actions before learning starts: uniform random "
+                               "(uniform, SAC's), or the table's own rule with Gaussian noise of "
+                               "a quarter of the action range (table-rule: brake as hard as the "
+                               "agents may when the table says clash, else speed up; "
+                               "docs/design.md, 'Starting from the table's rule')",
+                               choices=START_ACTIONS)
     updates_per_step: int = param(1, "gradient updates of each agent per lower decision",
                                   "", ge=0, le=64)
     seed: int = param(1, "seed of the networks, the demand and the random actions", "", ge=0,
@@ -85,9 +95,15 @@ class TrainConfig:
                              "this (a vehicle's width plus a gap; docs/design.md, 'Conflict "
                              "points with a width'); 0: the paper's points", "m", ge=0, le=10)
     order: str = param("last-point", "the expected reservation table's assignment order: "
-                       "closest to the last conflict point first (last-point, the paper), or "
-                       "the vehicles inside the junction first (entered; docs/design.md, 'Who "
-                       "is assigned first')", choices=ORDERS)
+                       "closest to the last conflict point first (last-point, the paper), the "
+                       "vehicles inside the junction first (entered; docs/design.md, 'Who is "
+                       "assigned first'), or those that can no longer stop first, none before "
+                       "the one ahead on its lane (committed; 'Claims for going now')",
+                       choices=ORDERS)
+    claim: str = param("speed", "how long a CAV holds a point in the expected reservation "
+                       "table: until (d + l)/v (speed, the paper), or, while it can still stop, "
+                       "as long as going now would take (go-now; docs/design.md, 'Claims for "
+                       "going now')", choices=CLAIMS)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "

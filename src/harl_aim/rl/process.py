@@ -227,6 +227,13 @@ class DecisionProcess(ABC):
             if command is not None:
                 return command
 
+    def table_rule(self, batch: RoleBatch) -> np.ndarray:
+        """The table's own rule (docs/design.md, "The table's own rule"): the lowest action
+        for each CAV of `batch` that the table says clashes, the highest for every other."""
+        low, high = self.action_bounds(batch.agent)
+        clash = self._per_vehicle(self.table.clash)[batch.vehicles]
+        return np.where(clash, low, high).astype(np.float32)
+
     @abstractmethod
     def batches(self) -> dict[int, RoleBatch]:
         """The batches of the current level, one per agent of that level."""

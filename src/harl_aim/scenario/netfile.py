@@ -80,6 +80,12 @@ class NetFile:
         """(M,) path length of each movement through the junction [m]."""
         return np.array([m.path_length for m in self.movements])
 
+    @property
+    def junction_speeds(self) -> np.ndarray:
+        """(M,) the lowest speed limit on each movement's path through the junction [m/s]."""
+        return np.array([min(self.lanes[lane].speed for lane in m.internal_lanes)
+                         for m in self.movements])
+
     def movement_path(self, m: Movement) -> tuple[np.ndarray, np.ndarray]:
         """Polyline of a movement's path and, per vertex, its distance from the stop line [m].
 
