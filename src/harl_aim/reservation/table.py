@@ -58,12 +58,12 @@ from harl_aim.scenario.netfile import NetFile
 
 #: Status of a vehicle after the table is built from a snapshot.
 ASSIGNED, HOLD, UNASSIGNED = 0, 1, 2
-ARRIVALS = ("speed", "window", "window-yielding-hvs")
-ORDERS = ("last-point", "entered", "committed")
-CLAIMS = ("speed", "go-now")
 """ASSIGNED: no clash. HOLD: clashes but was assigned at the previous step, so it keeps that
 assignment (its RL action is not applied; it holds its speed). UNASSIGNED: clashes and was not
 assigned before ("conflicted and unassigned" until the next step)."""
+ARRIVALS = ("speed", "window", "window-yielding-hvs")
+ORDERS = ("last-point", "entered", "committed")
+CLAIMS = ("speed", "go-now")
 
 
 @dataclass(frozen=True)
