@@ -51,3 +51,14 @@ def test_our_parser_finds_the_same_movements(default_scenario, net):
     for m in default_scenario.net.movements:
         lengths = sum(net.getLane(lane).getLength() for lane in m.internal_lanes)
         assert m.path_length == pytest.approx(lengths)
+
+
+def test_junction_speeds_are_each_paths_lowest_limit_through_the_junction(default_scenario):
+    """Straight on at the roads' limit; turns slower, the tighter right turn slowest (the go-now
+    claims of the reservation table end at these)."""
+    net = default_scenario.net
+    by_turn = {d: {round(float(v), 2) for m, v in zip(net.movements, net.junction_speeds)
+                   if m.direction == d} for d in "slr"}
+    assert by_turn["s"] == {15.0}
+    assert len(by_turn["l"]) == 1 and len(by_turn["r"]) == 1
+    assert by_turn["r"].pop() < by_turn["l"].pop() < 15.0

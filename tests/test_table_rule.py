@@ -2,9 +2,8 @@
 
 from pathlib import Path
 
-import pytest
-
 import numpy as np
+import pytest
 
 from harl_aim.control.base import make_controller
 from harl_aim.evaluate import RunConfig, run_scenario
