@@ -48,8 +48,12 @@ def main() -> int:
         log = list(csv.DictReader(f))
     if not log:
         p.error(f"{args.run / 'train.csv'} holds no epoch")
-    wall = sum(float(row["wall_s"]) for row in log)
-    epochs, decisions = int(log[-1]["epoch"]), int(float(log[-1]["decisions"]))
+    # the policy's own budget: the epochs up to the one it is (a run may have gone on after)
+    upto = [row for row in log if info.get("epoch") is None or int(row["epoch"]) <= info["epoch"]]
+    if not upto:
+        p.error(f"{args.run / 'train.csv'} holds no epoch up to the policy's ({info['epoch']})")
+    wall = sum(float(row["wall_s"]) for row in upto)
+    epochs, decisions = int(upto[-1]["epoch"]), int(float(upto[-1]["decisions"]))
     commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                             check=False).stdout.strip()
     evaluation = {}
