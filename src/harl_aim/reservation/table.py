@@ -164,8 +164,7 @@ class ReservationBuilder:
             np.minimum(vehicles.max_speed, net.junction_speeds))
         self._lane = None  # per movement: an index of the lane it starts from
         if self.cfg.order == "committed":
-            lanes = [m.from_lane for m in net.movements]
-            self._lane = np.array([sorted(set(lanes)).index(la) for la in lanes])
+            self._lane = np.unique([m.from_lane for m in net.movements], return_inverse=True)[1]
 
     def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
               length: float | np.ndarray, assigned_before: np.ndarray | None = None,
