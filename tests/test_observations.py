@@ -103,3 +103,34 @@ def test_the_local_view_is_the_same_on_every_junction_and_sees_the_nearest_first
         d[egos[0]] = np.inf
         assert np.isclose(reach[0, 0] * cfg.neighbour_range, d.min(), atol=1e-3)
     assert dims["default"] == dims["t-junction"]
+
+
+@pytest.mark.parametrize("layout", ["flat", "local"])
+def test_ego_conflict_clash_shows_the_ego_whether_it_must_give_way(tmp_path, layout):
+    from harl_aim.rl.observations import ObservationConfig
+
+    sc = build_scenario(ScenarioConfig(flow=1200.0, hv_share=0.3), tmp_path, end_time=120.0,
+                        seed=3)
+    snap = _snapshot(sc, 200)
+    _, table, egos = _observe(sc, snap)
+    clash, either = table.clash[egos], table.in_conflict[egos]
+    assert (either & ~clash).any() and clash.any()  # both kinds of ego are there
+    views = {flag: ObservationBuilder(sc, ObservationConfig(layout=layout, ego_conflict=flag))
+             .observe(snap, table, egos) for flag in ("either", "clash")}
+    if layout == "flat":
+        rows = np.arange(len(egos)), snap.movement[egos]
+        own = {flag: v.x[rows][:, 5] for flag, v in views.items()}
+    else:
+        own = {flag: v.x[:, 4] for flag, v in views.items()}
+    assert np.array_equal(own["either"], either) and np.array_equal(own["clash"], clash)
+    # everything else is the same: the neighbours' flags are "in the set Lc" either way
+    for name in ("G", "R", "R_fine"):
+        np.testing.assert_array_equal(getattr(views["either"], name),
+                                      getattr(views["clash"], name))
+    x = {flag: v.x.copy() for flag, v in views.items()}
+    for flag in x:
+        if layout == "flat":
+            x[flag][rows[0], rows[1], 5] = 0
+        else:
+            x[flag][:, 4] = 0
+    np.testing.assert_array_equal(x["either"], x["clash"])

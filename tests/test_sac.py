@@ -13,6 +13,7 @@ from harl_aim.rl.config import SACConfig
 from harl_aim.rl.sac import (
     SAC,
     alpha_loss,
+    imitation_loss,
     policy_loss,
     q_loss,
     soft_update,
@@ -36,6 +37,31 @@ def test_losses_by_hand():
     assert policy_loss(t(-1, 1), t(2, 0), torch.tensor(0.5)).item() == pytest.approx(-1.0)
     # J_alpha = mean(-log alpha (log pi + H)) with log alpha = 0.1, H = -1: -(0.1 x (0, 1)) / 2
     assert alpha_loss(torch.tensor(0.1), t(1, 2), -1.0).item() == pytest.approx(-0.05)
+
+
+def test_imitation_loss_by_hand_leaves_out_rows_without_a_guide():
+    # mean actions 1 and 3, half range 2: row 0's gap to its guide 0 is 0.5 half ranges;
+    # row 1 has none (NaN) and counts for nothing, in the sum and in the rows
+    mean = t(1.0, 3.0).reshape(1, 2, 1).requires_grad_()
+    loss = imitation_loss(mean, t(0.0, float("nan")).reshape(1, 2, 1), t(2.0).reshape(1, 1, 1))
+    assert loss.item() == pytest.approx(0.25)
+    loss.sum().backward()
+    assert torch.isfinite(mean.grad).all() and mean.grad[0, 1, 0] == 0.0
+
+
+def test_imitation_pulls_the_mean_action_to_the_guides_and_is_off_by_default():
+    rng = np.random.default_rng(3)
+    batch = _batch(rng, 64, 5)._replace(guides=np.full((64, 1), 2.5, dtype=np.float32))
+    obs = rng.uniform(-1, 1, (16, 5)).astype(np.float32)
+    gaps = {}
+    for imitate in (0.0, 5.0):
+        agent = SAC(5, np.array([-1.0]), np.array([3.0]),
+                    SACConfig(hidden=16, precision="float32", imitate=imitate), seed=0)
+        for _ in range(500):
+            logs = agent.update(batch)
+        assert ("train/imitation_loss" in logs) == (imitate > 0)
+        gaps[imitate] = float(np.abs(agent.act(obs, deterministic=True) - 2.5).mean())
+    assert gaps[5.0] < 0.15 and gaps[0.0] > 0.3
 
 
 def test_losses_do_not_push_gradients_into_their_targets():
@@ -69,8 +95,16 @@ def test_buffer_dones_are_the_terminations_row_for_row():
     expected = {0: 1.0, 1: 0.0, 2: 1.0}
     assert all(d == expected[int(o)] for o, d in zip(b.obs[:, 0], b.dones))
     assert {int(o) for o in b.obs[:, 0]} == {0, 1, 2}
-    buf.add(np.ones((2, 1)), np.ones((2, 1)), np.ones(2), np.ones((2, 1)), np.zeros(2))
+    buf.add(np.ones((2, 1)), np.ones((2, 1)), np.ones(2), np.ones((2, 1)), np.zeros(2),
+            guides=np.full((2, 1), 0.5))
     assert len(buf) == 4 and buf.pos == 1  # wrapped around
+    # guides where given, NaN (none kept) where not; a checkpoint from before them loads so
+    assert np.isnan(buf.guides[[1, 2], 0]).all() and (buf.guides[[0, 3], 0] == 0.5).all()
+    state = buf.state()
+    del state["arrays"]["guides"]
+    old = ReplayBuffer(4, 1, 1)
+    old.load_state(state)
+    assert np.isnan(old.guides).all() and np.array_equal(old.obs, buf.obs)
 
 
 def test_squashed_policy_stays_in_bounds_and_log_prob_is_finite():
@@ -87,7 +121,8 @@ def _batch(rng, n, dim):
                  rng.uniform(-1, 1, (n, 1)).astype(np.float32),
                  rng.normal(size=n).astype(np.float32),
                  rng.uniform(-1, 1, (n, dim)).astype(np.float32),
-                 (rng.random(n) < 0.2).astype(np.float32))
+                 (rng.random(n) < 0.2).astype(np.float32),
+                 rng.uniform(-1, 3, (n, 1)).astype(np.float32))
 
 
 def test_a_group_updates_each_member_as_it_would_update_alone():

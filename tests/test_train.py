@@ -34,20 +34,21 @@ def _outcome(vehicles, reward, done, truncated=False):
 def test_transitions_pair_decisions_rewards_and_next_states():
     t = Transitions()
     obs = np.arange(6, dtype=np.float32).reshape(3, 2)
-    t.decided(np.array([7, 8, 9]), obs, np.array([0.1, 0.2, 0.3]))
+    t.decided(np.array([7, 8, 9]), obs, np.array([0.1, 0.2, 0.3]), np.array([7.0, 8.0, 9.0]))
     t.feedback(_outcome([7, 8, 9], [-1.0, 50.0, -300.0], [False, True, False]))
     # 8 finished its task: a transition at once, no bootstrap
     assert len(t.ready) == 1
-    o, a, r, _nxt, d = t.ready[0]
-    assert (a, r, d) == (pytest.approx(0.2), 50.0, 1.0) and np.array_equal(o, obs[1])
-    # 7 and 9 wait for their next decision, whose state is their next state
+    o, a, r, _nxt, d, g = t.ready[0]
+    assert (a, r, d, g) == (pytest.approx(0.2), 50.0, 1.0, 8.0) and np.array_equal(o, obs[1])
+    # 7 and 9 wait for their next decision, whose state is their next state; each keeps the
+    # rule's action of its own state, not of the next
     nxt_obs = obs + 10
-    t.decided(np.array([9, 7]), nxt_obs[:2], np.array([0.0, 0.0]))
-    by_reward = {r: (o, nxt, d) for o, _, r, nxt, d in t.ready[1:]}
+    t.decided(np.array([9, 7]), nxt_obs[:2], np.array([0.0, 0.0]), np.array([0.0, 0.0]))
+    by_reward = {r: (o, nxt, d, g) for o, _, r, nxt, d, g in t.ready[1:]}
     assert set(by_reward) == {-1.0, -300.0}
-    assert np.array_equal(by_reward[-300.0][0], obs[2])
+    assert np.array_equal(by_reward[-300.0][0], obs[2]) and by_reward[-300.0][3] == 9.0
     assert np.array_equal(by_reward[-300.0][1], nxt_obs[0]) and by_reward[-300.0][2] == 0.0
-    assert np.array_equal(by_reward[-1.0][1], nxt_obs[1])
+    assert np.array_equal(by_reward[-1.0][1], nxt_obs[1]) and by_reward[-1.0][3] == 7.0
     # the end of the episode cuts 9's and 7's decisions: dropped, not made terminal
     t.feedback(_outcome([9, 7], [-1.0, -1.0], [False, False], truncated=True))
     rows = t.take()
@@ -56,6 +57,7 @@ def test_transitions_pair_decisions_rewards_and_next_states():
     memory.add(*rows)
     assert len(memory) == 3
     assert sorted(memory.terminations[:3].tolist()) == [0.0, 0.0, 1.0]
+    assert sorted(memory.guides[:3, 0].tolist()) == [7.0, 8.0, 9.0]
 
 
 def test_a_deadlocked_epoch_ranks_after_any_that_moved():

@@ -19,10 +19,12 @@ class Batch(NamedTuple):
     next_obs: np.ndarray
     dones: np.ndarray
     """1.0 where the transition ended the task (no bootstrap), else 0.0."""
+    guides: np.ndarray
+    """A demonstrator's action in the state (the table's rule); NaN where none was kept."""
 
 
-ARRAYS = ("obs", "next_obs", "actions", "rewards", "terminations")
-"""The arrays a checkpoint stores, row for row."""
+ARRAYS = ("obs", "next_obs", "actions", "rewards", "terminations", "guides")
+"""The arrays a checkpoint stores, row for row (checkpoints from before `guides` lack it)."""
 
 
 class ReplayBuffer:
@@ -37,6 +39,7 @@ class ReplayBuffer:
         self.actions = np.zeros((capacity, action_dim), dtype=np.float32)
         self.rewards = np.zeros(capacity, dtype=np.float32)
         self.terminations = np.zeros(capacity, dtype=np.float32)
+        self.guides = np.full((capacity, action_dim), np.nan, dtype=np.float32)
         self.pos, self.full = 0, False
         self.rng = np.random.default_rng(seed)
 
@@ -44,12 +47,15 @@ class ReplayBuffer:
         return self.capacity if self.full else self.pos
 
     def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
-            next_obs: np.ndarray, terminations: np.ndarray) -> None:
-        """Add a batch of transitions (rows), e.g. one per CAV of an agent."""
+            next_obs: np.ndarray, terminations: np.ndarray,
+            guides: np.ndarray | None = None) -> None:
+        """Add a batch of transitions (rows), e.g. one per CAV of an agent; without `guides`,
+        none are kept (NaN)."""
         n = len(rewards)
         idx = (self.pos + np.arange(n)) % self.capacity
         self.obs[idx], self.actions[idx], self.rewards[idx] = obs, actions, rewards
         self.next_obs[idx], self.terminations[idx] = next_obs, terminations
+        self.guides[idx] = np.nan if guides is None else guides
         self.full = self.full or self.pos + n >= self.capacity
         self.pos = int((self.pos + n) % self.capacity)
 
@@ -62,7 +68,7 @@ class ReplayBuffer:
         if not as_stored:
             obs, next_obs = obs.astype(np.float32), next_obs.astype(np.float32)
         return Batch(obs, self.actions[idx], self.rewards[idx], next_obs,
-                     self.terminations[idx])
+                     self.terminations[idx], self.guides[idx])
 
     def state(self) -> dict:
         """The stored transitions and the sampling state, as tensors and plain data (for a
@@ -81,6 +87,11 @@ class ReplayBuffer:
             raise ValueError(f"replay memory of {n} x {tuple(arrays['obs'].shape[1:])} does "
                              f"not fit {self.capacity} x {self.obs.shape[1:]}")
         for name in ARRAYS:  # checkpoints of format 1 also hold an unused, all-zero `timeouts`
-            getattr(self, name)[:n] = arrays[name].numpy()
+            if name in arrays:
+                getattr(self, name)[:n] = arrays[name].numpy()
+            elif name == "guides":  # a checkpoint from before them: none kept
+                self.guides[:n] = np.nan
+            else:
+                raise ValueError(f"replay memory without its {name!r}")
         self.pos, self.full = int(state["pos"]), bool(state["full"])
         self.rng.bit_generator.state = state["rng"]

@@ -41,42 +41,46 @@ class Transitions:
     transition at once, with no next state needed; any other waits for the next decision for
     the same CAV, whose state is the next state. An outcome cut by the end of the episode
     (truncated, not done) is dropped rather than bootstrapped: it is one per CAV and episode.
+    Each transition also keeps the table's rule's action in its state (`guides`), which
+    `SACConfig.imitate` pulls the actors towards.
     """
 
     def __init__(self, reward_scale: float = 1.0) -> None:
         """`reward_scale`: the rewards the memories get are the outcomes' times this."""
         self.reward_scale = reward_scale
-        self._decision: dict[int, tuple[np.ndarray, float]] = {}
-        self._awaiting: dict[int, tuple[np.ndarray, float, float]] = {}
-        self.ready: list[tuple[np.ndarray, float, float, np.ndarray, float]] = []
+        self._decision: dict[int, tuple[np.ndarray, float, float]] = {}
+        self._awaiting: dict[int, tuple[np.ndarray, float, float, float]] = {}
+        self.ready: list[tuple[np.ndarray, float, float, np.ndarray, float, float]] = []
 
-    def decided(self, vehicles: np.ndarray, obs: np.ndarray, actions: np.ndarray) -> None:
+    def decided(self, vehicles: np.ndarray, obs: np.ndarray, actions: np.ndarray,
+                guides: np.ndarray) -> None:
         for j, k in enumerate(vehicles.tolist()):
             waiting = self._awaiting.pop(k, None)
             if waiting is not None:
-                self.ready.append((*waiting, obs[j], 0.0))
-            self._decision[k] = (obs[j], float(actions[j]))
+                state, a, r, g = waiting
+                self.ready.append((state, a, r, obs[j], 0.0, g))
+            self._decision[k] = (obs[j], float(actions[j]), float(guides[j]))
 
     def feedback(self, outcome: Outcome) -> None:
         for k, r, done in zip(outcome.vehicles.tolist(), outcome.reward.tolist(),
                               outcome.done.tolist()):
-            obs, a = self._decision.pop(k)
+            obs, a, g = self._decision.pop(k)
             if done:
-                self.ready.append((obs, a, r, obs, 1.0))
+                self.ready.append((obs, a, r, obs, 1.0, g))
             elif not outcome.truncated:
-                self._awaiting[k] = (obs, a, r)
+                self._awaiting[k] = (obs, a, r, g)
 
     def take(self) -> tuple[np.ndarray, ...] | None:
-        """The ready transitions as arrays (obs and next_obs in float16, as the memories keep
-        them), or None; they are handed out once."""
+        """The ready transitions as arrays, in `ReplayBuffer.add`'s order (obs and next_obs in
+        float16, as the memories keep them), or None; they are handed out once."""
         if not self.ready:
             return None
-        obs, a, r, nxt, d = zip(*self.ready)
+        obs, a, r, nxt, d, g = zip(*self.ready)
         self.ready.clear()
         return (np.stack(obs).astype(np.float16), np.array(a, dtype=np.float32)[:, None],
                 np.array(r, dtype=np.float32) * self.reward_scale,
                 np.stack(nxt).astype(np.float16),
-                np.array(d, dtype=np.float32))
+                np.array(d, dtype=np.float32), np.array(g, dtype=np.float32)[:, None])
 
 
 @dataclass
@@ -85,7 +89,7 @@ class Chunk:
 
     decisions: int
     transitions: dict[int, tuple[np.ndarray, ...]] = field(default_factory=dict)
-    """Per agent: (obs, actions, rewards, next_obs, dones) rows."""
+    """Per agent: (obs, actions, rewards, next_obs, dones, guides) rows."""
     returns: dict[int, np.ndarray] = field(default_factory=dict)
     """Per agent: the returns of the CAVs whose task ended."""
     time: float = 0.0
@@ -132,7 +136,8 @@ class Collector:
         self.process_class = learned_method(cfg.method)
         self.agents = self.process_class.agents
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
-                                       observation=ObservationConfig(layout=cfg.observation),
+                                       observation=ObservationConfig(
+                                           layout=cfg.observation, ego_conflict=cfg.ego_conflict),
                                        reservation=ReservationConfig(arrival=cfg.arrival,
                                                                      clearance=cfg.clearance,
                                                                      order=cfg.order,
@@ -187,11 +192,12 @@ class Collector:
         self.rollout.reset()
     def _act(self, batch: RoleBatch, explore: bool) -> np.ndarray:
         started = time.perf_counter()
+        rule = self._process.table_rule(batch)
         if explore:
             low, high = self._process.action_bounds(batch.agent)
             if self.cfg.start_actions == "table-rule":
                 noise = self.rng.normal(0.0, RULE_NOISE * (high - low), len(batch.obs))
-                actions = np.clip(self._process.table_rule(batch) + noise, low, high)
+                actions = np.clip(rule + noise, low, high)
             else:
                 actions = self.rng.uniform(low, high, len(batch.obs))
         elif len(batch.obs):
@@ -200,7 +206,7 @@ class Collector:
             actions = sampled.numpy().reshape(-1)
         else:
             actions = np.zeros(0)
-        self.pairs[batch.agent].decided(batch.vehicles, batch.obs, actions)
+        self.pairs[batch.agent].decided(batch.vehicles, batch.obs, actions, rule)
         self.inference += time.perf_counter() - started
         return actions
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from harl_aim.config import FieldError, check_fields, param
 from harl_aim.reservation.table import ARRIVALS, CLAIMS, ORDERS
 from harl_aim.rl.hierarchy import LOWER_DT
-from harl_aim.rl.observations import LAYOUTS
+from harl_aim.rl.observations import EGO_CONFLICTS, LAYOUTS
 from harl_aim.rl.process import learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
 
@@ -38,6 +38,11 @@ class SACConfig:
                            "stay float32), or auto (bfloat16 where the CPU has bfloat16 units: "
                            "AMX or AVX-512 BF16)",
                            choices=PRECISIONS)
+    imitate: float = param(0.0, "weight of a behaviour-cloning term in the actors' loss that "
+                           "pulls each agent's mean action towards the table's rule, relative "
+                           "to the critics' mean |Q| (as TD3+BC, Fujimoto and Gu 2021); 0: "
+                           "SAC's loss alone, the paper (docs/design.md, 'Teaching the "
+                           "table's rule')", "", ge=0, le=100)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -108,6 +113,10 @@ class TrainConfig:
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "
                              "'Observations')", choices=LAYOUTS)
+    ego_conflict: str = param("either", "the ego's own in-conflict input: in the set Lc, "
+                              "clashing or clashed (either, the paper), or clashing alone, the "
+                              "table asking it to give way (clash; docs/design.md, 'Teaching "
+                              "the table's rule')", choices=EGO_CONFLICTS)
     mix_nets: str = param("", "comma-separated nets to train over, one per episode in turn "
                           "(default: the generated junction; needs --observation local); none: "
                           "--net alone", allowed="paths of .net.xml files, or default")

@@ -39,6 +39,7 @@ from harl_aim.sim.snapshot import Snapshot
 N_FEATURES = 6
 N_NEAREST = 9
 LAYOUTS = ("flat", "local")
+EGO_CONFLICTS = ("either", "clash")
 N_EGO_LOCAL = 7
 N_NEIGHBOUR_LOCAL = 10
 JUNCTION_PATH_SCALE_M = 50.0
@@ -60,6 +61,10 @@ class ObservationConfig:
                         choices=LAYOUTS)
     neighbours: int = param(12, "vehicles in G with layout local", "", ge=1, le=64)
     neighbour_range: float = param(100.0, "radius of G with layout local", "m", gt=0)
+    ego_conflict: str = param("either", "the ego's own in-conflict feature: in the set Lc, "
+                              "clashing or clashed (either, the paper), or clashing alone, the "
+                              "table asking it to give way (clash; docs/design.md, 'Teaching "
+                              "the table's rule')", choices=EGO_CONFLICTS)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -142,13 +147,16 @@ class ObservationBuilder:
         lc = table.in_conflict
         feats = self.features(snap, lc)
         m = snap.movement
+        # the ego's own flag; its neighbours' (in G and the grids) stay "in the set Lc"
+        flag = table.clash if cfg.ego_conflict == "clash" else lc
         if cfg.layout == "local":
-            x, G = self._local(snap, lc, egos)
+            x, G = self._local(snap, lc, egos, flag)
             R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
             return Observations(x, G, R, R_fine)
 
         x = np.zeros((n_e, n_c, N_FEATURES), dtype=np.float32)
         x[np.arange(n_e), m[egos]] = feats[egos]
+        x[np.arange(n_e), m[egos], 5] = flag[egos]
 
         # per connection, the ten vehicles nearest the junction (nine plus the ego's place)
         nearest = self._nearest(snap, N_NEAREST + 1)
@@ -176,16 +184,17 @@ class ObservationBuilder:
         R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
         return Observations(x, G, R, R_fine)
 
-    def _local(self, snap: Snapshot, lc: np.ndarray,
-               egos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """x and G of layout local (see the module's docstring)."""
+    def _local(self, snap: Snapshot, lc: np.ndarray, egos: np.ndarray,
+               flag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x and G of layout local (see the module's docstring); `flag`: every vehicle's own
+        in-conflict feature (`ObservationConfig.ego_conflict`)."""
         cfg, m = self.cfg, snap.movement
         me = m[egos]
         d = snap.dist_to_stop[egos]
         x = np.column_stack([
             np.clip(snap.speed[egos] / self.max_speed, 0.0, 1.0),
             np.clip(d / cfg.position_scale, -1.0, 1.0), self.is_left[me], self.is_right[me],
-            lc[egos], (d <= 0) & (d > -self.path_length[me]),
+            flag[egos], (d <= 0) & (d > -self.path_length[me]),
             np.clip(self.path_length[me] / JUNCTION_PATH_SCALE_M, 0.0, 1.0)]).astype(np.float32)
         k, n_e = cfg.neighbours, len(egos)
         G = np.zeros((n_e, k, N_NEIGHBOUR_LOCAL), dtype=np.float32)

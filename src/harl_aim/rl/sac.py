@@ -7,6 +7,9 @@ Objectives (the paper's J_V, J_Q, J_pi), with a~ sampled fresh from the policy:
     J_Q  = E[ 1/2 (Q(s, a) - (r + gamma (1 - done) V_bar(s')))^2 ]
     J_pi = E[ alpha log pi(a~|s) - Q(s, a~) ]
     J_alpha = E[ -log alpha (log pi(a~|s) + target_entropy) ]   (Haarnoja et al. 2018b)
+With `SACConfig.imitate` w > 0 (beyond the paper), J_pi gains w E|Q| E[((mu(s) - a_g)/h)^2]:
+the mean action mu pulled towards a demonstrator's a_g, h half the action range, on the scale
+of the critics' values as TD3+BC has it (Fujimoto and Gu 2021).
 Names follow CleanRL (qf1, qf2, log_pi, target_entropy).
 
 `SAC` trains a group of such agents at once (HARL's four; one for the single-level baseline and
@@ -82,6 +85,17 @@ def q_loss(q: torch.Tensor, rewards: torch.Tensor, dones: torch.Tensor, v_next: 
 
 def policy_loss(log_pi: torch.Tensor, q_new: torch.Tensor, alpha: torch.Tensor) -> torch.Tensor:
     return (alpha * log_pi - q_new).mean(-1)
+
+
+def imitation_loss(mean_actions: torch.Tensor, guides: torch.Tensor,
+                   scale: torch.Tensor) -> torch.Tensor:
+    """(G,) mean squared gap between the policy's mean actions and a demonstrator's, in units of
+    half the action range (TD3+BC's (pi(s) - a)^2 on actions in [-1, 1]); rows without a
+    demonstrator's action (NaN) count for nothing."""
+    known = ~torch.isnan(guides)
+    gap = torch.where(known, (mean_actions - torch.nan_to_num(guides)) / scale, 0.0)
+    rows = known.all(-1).sum(-1).clamp(min=1)
+    return gap.pow(2).sum((-2, -1)) / rows
 
 
 def alpha_loss(log_alpha: torch.Tensor, log_pi: torch.Tensor,
@@ -299,9 +313,10 @@ class SAC:
             # through float32: torch converts float16 to bfloat16 directly at half the speed
             obs[i, :, :d].copy_(torch.from_numpy(batch.obs).float())
             next_obs[i, :, :d].copy_(torch.from_numpy(batch.next_obs).float())
-        actions, rewards, dones = (torch.from_numpy(np.stack([getattr(x, name) for x in batches]))
-                                   for name in ("actions", "rewards", "dones"))
-        return tuple(x.to(self.device) for x in (obs, actions, rewards, dones, next_obs))
+        actions, rewards, dones, guides = (
+            torch.from_numpy(np.stack([getattr(x, name) for x in batches]))
+            for name in ("actions", "rewards", "dones", "guides"))
+        return tuple(x.to(self.device) for x in (obs, actions, rewards, dones, next_obs, guides))
 
     def update(self, batch: Batch) -> dict[str, float]:
         """One update of a one-member group."""
@@ -313,7 +328,7 @@ class SAC:
         `noise`: the policy's standard normal draws (G, B, n_a), fresh when None."""
         cfg = self.cfg
         # the observations come in the first layers' dtype: cast once, not in every product
-        obs, actions, rewards, dones, next_obs = self.stack(batches)
+        obs, actions, rewards, dones, next_obs, guides = self.stack(batches)
         alpha = self.alpha[:, None]
         if noise is not None:
             noise = noise.to(self.device)
@@ -325,7 +340,7 @@ class SAC:
         qf_loss.sum().backward()  # a sum over members: each member's own gradient
         self.qf_opt.step()
 
-        new_actions, log_pi, _ = self.actor(obs, noise)
+        new_actions, log_pi, mean_actions = self.actor(obs, noise)
         for p in self.qfs.parameters():  # J_V and J_pi do not train Q
             p.requires_grad_(False)
         q_new = self._q(obs, new_actions)
@@ -337,12 +352,17 @@ class SAC:
         self.vf_opt.step()
 
         actor_loss = policy_loss(log_pi, q_new, alpha)
+        logs = {}
+        if cfg.imitate > 0:
+            imitation = imitation_loss(mean_actions, guides, self.actor.scale)
+            actor_loss = actor_loss + cfg.imitate * q_new.detach().abs().mean(-1) * imitation
+            logs["train/imitation_loss"] = imitation
         self.actor_opt.zero_grad()
         actor_loss.sum().backward()
         self.actor_opt.step()
 
-        logs = {"train/qf_loss": qf_loss, "train/vf_loss": vf_loss,
-                "train/actor_loss": actor_loss, "train/alpha": alpha[:, 0]}
+        logs.update({"train/qf_loss": qf_loss, "train/vf_loss": vf_loss,
+                     "train/actor_loss": actor_loss, "train/alpha": alpha[:, 0]})
         if cfg.autotune:
             a_loss = alpha_loss(self.log_alpha[:, None], log_pi, self.target_entropy)
             self.alpha_opt.zero_grad()
