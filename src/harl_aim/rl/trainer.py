@@ -64,7 +64,9 @@ EVAL_FIELDS = ["sim/collisions_per_h", "sim/t_cross_s", "sim/throughput_veh_h", 
 """The figures of an evaluation (`TrainConfig.eval_every`) the log keeps, as eval/..., the means
 over its episodes; empty in an epoch without one."""
 AGENT_LOG = ["episode_reward", "transitions", "qf_loss", "vf_loss", "actor_loss", "alpha",
-             "alpha_loss"]
+             "alpha_loss", "imitation_loss"]
+"""Per agent, the episode's figures and the updates' means (imitation_loss: with
+`SACConfig.imitate` only, else empty)."""
 
 
 def log_fields(method: str) -> list[str]:
