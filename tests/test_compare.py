@@ -272,3 +272,30 @@ def test_a_run_recorded_before_a_table_setting_is_reused_at_its_default_only(tmp
     assert reusable(tmp_path, at()) == Summary(**summary)
     assert reusable(tmp_path, at(clearance=2.3)) is None
     assert reusable(tmp_path, at(order="entered")) is None
+
+
+def test_a_run_recorded_before_an_observation_setting_is_reused_at_its_default_only(tmp_path):
+    """A record without the observations' ego_conflict was made with the paper's flag
+    (either): it is the same run as one at that, and not one at clash."""
+    import dataclasses
+
+    from harl_aim.evaluate import RESULT_FILES, reusable
+    from harl_aim.metrics.aggregate import Summary
+    from harl_aim.rl.observations import ObservationConfig
+
+    now = dataclasses.asdict(ObservationConfig())
+    seen = {k: v for k, v in now.items() if k != "ego_conflict"}
+    old = {"run": {"method": "harl", "seed": 1}, "demand": "poisson",
+           "controller": {"decision": {"hold_rule": 1, "observation": seen}}}
+    summary = {f.name: 1 for f in dataclasses.fields(Summary)}
+    for name in RESULT_FILES:
+        (tmp_path / name).write_text("")
+    (tmp_path / "config.json").write_text(json.dumps(old))
+    (tmp_path / "metrics.json").write_text(json.dumps(summary))
+
+    def at(**changes):
+        return {**old, "controller": {"decision": {"hold_rule": 1,
+                                                   "observation": {**now, **changes}}}}
+
+    assert reusable(tmp_path, at()) == Summary(**summary)
+    assert reusable(tmp_path, at(ego_conflict="clash")) is None

@@ -21,6 +21,7 @@ from harl_aim.metrics.collisions import collision_rows, collisions_csv
 from harl_aim.metrics.recorder import DEADLOCK_AFTER_S
 from harl_aim.metrics.trace import Trace
 from harl_aim.reservation.table import ReservationConfig as TableConfig
+from harl_aim.rl.observations import ObservationConfig
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
 from harl_aim.scenario.config import VehicleSpec
 from harl_aim.scenario.demand import read_demand_file
@@ -195,13 +196,17 @@ def _same_run(config: dict) -> dict:
 def _with_settings_added_since(stored: dict) -> dict:
     """A record from before a setting existed, read with the value that setting has when a run
     leaves it out: arrivals were Poisson before demand files, and a learned method's expected
-    table had each setting added since at its default (the behaviour from before it: no
-    clearance, the paper's order), as policy files without one mean."""
+    table and observations had each setting added since at its default (the behaviour from
+    before it: no clearance, the paper's order, the paper's in-conflict flag), as policy files
+    without one mean."""
     stored = {"demand": "poisson", **stored}
-    table = stored.get("controller", {}).get("decision", {}).get("reservation")
-    if isinstance(table, dict):
-        table = {**dataclasses.asdict(TableConfig()), **table}
-        decision = {**stored["controller"]["decision"], "reservation": table}
+    decision = stored.get("controller", {}).get("decision")
+    if isinstance(decision, dict):
+        decision = dict(decision)
+        for part, defaults in (("reservation", TableConfig()),
+                               ("observation", ObservationConfig())):
+            if isinstance(decision.get(part), dict):
+                decision[part] = {**dataclasses.asdict(defaults), **decision[part]}
         stored = {**stored, "controller": {**stored["controller"], "decision": decision}}
     return stored
 
