@@ -12,7 +12,8 @@ figures of docs/results-learning.md, "The table's own rule"):
         speed and HV share), averaged over the samples.
 
 POLICY is a `harl` policy file; its decision settings (table, HOLD rule, period) are used and
-its networks are not. Seed 1, the default net, no warm-up; the arrivals are those of a
+its networks are not, unless `--learned` has them drive instead of the rule (what a learned
+policy's locked junction holds). Seed 1, the default net, no warm-up; the arrivals are those of a
 `harl-aim evaluate` run at seed 1 with the default warm-up and duration (they depend on where
 the demand ends), so `--at` looks inside that run. Run from the repository's root.
 """
@@ -50,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="--at lists the vehicles this close to their line [m]")
     p.add_argument("--until", type=float, default=900.0, help="simulate this long [s]")
     p.add_argument("--every", type=float, default=10.0, help="sample period [s]")
+    p.add_argument("--learned", action="store_true",
+                   help="the policy's networks drive (harl), not the table's rule")
     args = p.parse_args(argv)
     if not args.policy.is_file():
         print(f"table_probe: {args.policy} is not a policy file", file=sys.stderr)
@@ -59,10 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"table_probe: --at must be > 0, --until > {SAMPLES_FROM_S:g} s, --every > 0 and "
               "--near > 0", file=sys.stderr)
         return 2
-    controller = make_controller(RULE, str(args.policy))
+    method = "harl" if args.learned else RULE
+    controller = make_controller(method, str(args.policy))
     end = args.at + MAX_PERIOD_S if args.at is not None else args.until  # a decision comes
-    run = RunConfig(method=RULE, duration=end, warmup=0.0, seed=1)
-    demand_end = max(run.end_time, RunConfig(method=RULE).end_time)  # evaluate's arrivals
+    run = RunConfig(method=method, duration=end, warmup=0.0, seed=1)
+    demand_end = max(run.end_time, RunConfig(method=method).end_time)  # evaluate's arrivals
     with tempfile.TemporaryDirectory() as tmp:
         scenario = build_scenario(ScenarioConfig(flow=args.flow, hv_share=args.hv_share),
                                   Path(tmp) / "scenario", end_time=demand_end, seed=1,

@@ -294,3 +294,24 @@ def test_committed_order_never_puts_a_vehicle_before_the_one_ahead_on_its_lane()
         builder = ReservationBuilder(points, ReservationConfig(order="committed"), None,
                                      lanes_net(*lanes))
         assert list(builder.build(movement, dist, speed, 5.0).rank) == rank
+
+
+def test_committed_order_lets_an_hv_standing_in_the_junction_wait_for_the_cav_it_yields_to():
+    """An HV turning left stands 5 m inside the junction, as SUMO holds it for the oncoming
+    CAV standing 3 m past its own line. Past their lines both can no longer stop before them,
+    and the paper's key ranks the HV first (1 m from its last point, against the CAV's 5 m):
+    the CAV would wait for the HV, which waits for it. An HV standing still is not committed,
+    so the CAV goes first; once the HV moves, it is committed again and goes first."""
+    points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
+                            np.array([[8.0], [4.0]]))
+    movement, dist = np.array([0, 1]), np.array([-3.0, -5.0])
+    builder = ReservationBuilder(points, ReservationConfig(order="committed"), None,
+                                 lanes_net("a", "b"))
+    is_hv = np.array([False, True])
+    standing = builder.build(movement, dist, np.zeros(2), 5.0, is_hv=is_hv)
+    assert list(standing.rank) == [0, 1] and not standing.clash[0]
+    moving = builder.build(movement, dist, np.array([0.0, 2.0]), 5.0, is_hv=is_hv)
+    assert list(moving.rank) == [1, 0]
+    # a CAV standing there is committed as before
+    cavs = builder.build(movement, dist, np.zeros(2), 5.0, is_hv=np.zeros(2, bool))
+    assert list(cavs.rank) == [1, 0]

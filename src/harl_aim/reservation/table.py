@@ -177,9 +177,14 @@ class ReservationBuilder:
             raise ValueError(f"{cfg.arrival} arrivals and {cfg.claim} claims need to know "
                              "which vehicles are HVs")
         yielding = go_now = None
+        standing_hv = np.zeros(len(speed), bool) if is_hv is None else \
+            np.asarray(is_hv, bool) & (speed < cfg.stopped_speed)
         if cfg.arrival == "window-yielding-hvs":
-            yielding = np.asarray(is_hv, bool) & (speed < cfg.stopped_speed)
-        committed = dist_to_stop <= speed ** 2 / (2 * cfg.commit_decel)  # the line included
+            yielding = standing_hv
+        # past its line a vehicle can no longer stop before it, except an HV standing there:
+        # SUMO holds it for its foes (a left-turner waiting inside the junction), so it does
+        # not go first, or it and the CAV it waits for would wait for each other
+        committed = (dist_to_stop <= speed ** 2 / (2 * cfg.commit_decel)) & ~standing_hv
         if cfg.claim == "go-now":
             go_now = ~np.asarray(is_hv, bool) & ~committed
         key = None
