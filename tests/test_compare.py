@@ -224,78 +224,60 @@ def test_a_run_whose_sumo_fails_is_one_line_and_the_others_go_on(tmp_path):
     assert not list((tmp_path / "out").rglob(".*.tmp-*"))
 
 
-def test_a_complete_run_is_known_by_its_policy_digest_not_its_path(tmp_path):
-    """A clone elsewhere reuses a run of the same policy; a retrained policy runs again."""
+def _kept_run(folder, config):
+    """A complete run's files in `folder`, recorded with `config`; its summary."""
     import dataclasses
 
-    from harl_aim.evaluate import RESULT_FILES, reusable
+    from harl_aim.evaluate import RESULT_FILES
     from harl_aim.metrics.aggregate import Summary
+
+    summary = {f.name: 1 for f in dataclasses.fields(Summary)}
+    for name in RESULT_FILES:
+        (folder / name).write_text("")
+    (folder / "config.json").write_text(json.dumps(config))
+    (folder / "metrics.json").write_text(json.dumps(summary))
+    return Summary(**summary)
+
+
+def test_a_complete_run_is_known_by_its_policy_digest_not_its_path(tmp_path):
+    """A clone elsewhere reuses a run of the same policy; a retrained policy runs again."""
+    from harl_aim.evaluate import reusable
 
     config = {"run": {"method": "harl", "seed": 1}, "demand": "poisson",
               "policy": {"path": "/one/clone/policy.pt", "sha256": "ab12"}}
-    summary = {f.name: 1 for f in dataclasses.fields(Summary)}
-    for name in RESULT_FILES:
-        (tmp_path / name).write_text("")
-    (tmp_path / "config.json").write_text(json.dumps(config))
-    (tmp_path / "metrics.json").write_text(json.dumps(summary))
+    kept = _kept_run(tmp_path, config)
     moved = {**config, "policy": {"path": "/another/clone/policy.pt", "sha256": "ab12"}}
-    assert reusable(tmp_path, moved) == Summary(**summary)
+    assert reusable(tmp_path, moved) == kept
     retrained = {**config, "policy": {"path": "/one/clone/policy.pt", "sha256": "cd34"}}
     assert reusable(tmp_path, retrained) is None
     assert reusable(tmp_path, {**config, "run": {"method": "harl", "seed": 2}}) is None
 
 
-def test_a_run_recorded_before_a_table_setting_is_reused_at_its_default_only(tmp_path):
-    """A record without the table's clearance or order was made at their defaults (no
-    clearance, the paper's order): it is the same run as one at those, and not one at 2.3 m or
-    in another order."""
+@pytest.mark.parametrize("part, added, other", [
+    ("reservation", ("clearance", "order"), {"clearance": 2.3, "order": "entered"}),
+    ("observation", ("ego_conflict",), {"ego_conflict": "clash"}),
+])
+def test_a_run_recorded_before_a_setting_is_reused_at_its_default_only(tmp_path, part, added,
+                                                                        other):
+    """A record without a table setting (the clearance, the order) or an observation setting
+    (ego_conflict) was made at its default (no clearance, the paper's order and in-conflict
+    flag): it is the same run as one at the defaults, and not one at another value."""
     import dataclasses
 
-    from harl_aim.evaluate import RESULT_FILES, reusable
-    from harl_aim.metrics.aggregate import Summary
+    from harl_aim.evaluate import reusable
     from harl_aim.reservation.table import ReservationConfig
-
-    now = dataclasses.asdict(ReservationConfig())
-    table = {k: v for k, v in now.items() if k not in ("clearance", "order")}
-    old = {"run": {"method": "harl", "seed": 1}, "demand": "poisson",
-           "controller": {"decision": {"hold_rule": 1, "reservation": table}}}
-    summary = {f.name: 1 for f in dataclasses.fields(Summary)}
-    for name in RESULT_FILES:
-        (tmp_path / name).write_text("")
-    (tmp_path / "config.json").write_text(json.dumps(old))
-    (tmp_path / "metrics.json").write_text(json.dumps(summary))
-
-    def at(**changes):
-        return {**old, "controller": {"decision": {"hold_rule": 1,
-                                                   "reservation": {**now, **changes}}}}
-
-    assert reusable(tmp_path, at()) == Summary(**summary)
-    assert reusable(tmp_path, at(clearance=2.3)) is None
-    assert reusable(tmp_path, at(order="entered")) is None
-
-
-def test_a_run_recorded_before_an_observation_setting_is_reused_at_its_default_only(tmp_path):
-    """A record without the observations' ego_conflict was made with the paper's flag
-    (either): it is the same run as one at that, and not one at clash."""
-    import dataclasses
-
-    from harl_aim.evaluate import RESULT_FILES, reusable
-    from harl_aim.metrics.aggregate import Summary
     from harl_aim.rl.observations import ObservationConfig
 
-    now = dataclasses.asdict(ObservationConfig())
-    seen = {k: v for k, v in now.items() if k != "ego_conflict"}
+    now = dataclasses.asdict({"reservation": ReservationConfig(),
+                              "observation": ObservationConfig()}[part])
     old = {"run": {"method": "harl", "seed": 1}, "demand": "poisson",
-           "controller": {"decision": {"hold_rule": 1, "observation": seen}}}
-    summary = {f.name: 1 for f in dataclasses.fields(Summary)}
-    for name in RESULT_FILES:
-        (tmp_path / name).write_text("")
-    (tmp_path / "config.json").write_text(json.dumps(old))
-    (tmp_path / "metrics.json").write_text(json.dumps(summary))
+           "controller": {"decision": {"hold_rule": 1,
+                                       part: {k: v for k, v in now.items() if k not in added}}}}
+    kept = _kept_run(tmp_path, old)
 
     def at(**changes):
-        return {**old, "controller": {"decision": {"hold_rule": 1,
-                                                   "observation": {**now, **changes}}}}
+        return {**old, "controller": {"decision": {"hold_rule": 1, part: {**now, **changes}}}}
 
-    assert reusable(tmp_path, at()) == Summary(**summary)
-    assert reusable(tmp_path, at(ego_conflict="clash")) is None
+    assert reusable(tmp_path, at()) == kept
+    for key, value in other.items():
+        assert reusable(tmp_path, at(**{key: value})) is None
