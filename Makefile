@@ -14,8 +14,8 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --no-compile torch==2.13.0
 	$(BIN)/python -m pip install --quiet --no-compile -e .
 	# byte-compile on every core at once (pip does it file by file); a third-party file that
-	# does not compile is left to import time, as pip leaves it, hence the ignored status
-	-$(BIN)/python -m compileall -q -j 0 $(VENV)/lib > /dev/null
+	# does not compile is left to import time, as pip leaves it: its status and warnings ignored
+	-$(BIN)/python -m compileall -q -j 0 $(VENV)/lib > /dev/null 2>&1
 	touch $(STAMP)
 
 # the test and lint tools: `make test` and `make lint` only, so that `make demo` skips them
