@@ -145,10 +145,11 @@ class ObservationBuilder:
         egos = np.asarray(egos, dtype=np.int64)
         n_e = len(egos)
         lc = table.in_conflict
-        feats = self.features(snap, lc)
-        m = snap.movement
-        # the ego's own flag; its neighbours' (in G and the grids) stay "in the set Lc"
+        # the ego's own flag (column 5 of the features, which only x keeps); its neighbours'
+        # flags in G and the grids are computed from lc, "in the set Lc", either way
         flag = table.clash if cfg.ego_conflict == "clash" else lc
+        feats = self.features(snap, flag)
+        m = snap.movement
         if cfg.layout == "local":
             x, G = self._local(snap, lc, egos, flag)
             R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
@@ -156,7 +157,6 @@ class ObservationBuilder:
 
         x = np.zeros((n_e, n_c, N_FEATURES), dtype=np.float32)
         x[np.arange(n_e), m[egos]] = feats[egos]
-        x[np.arange(n_e), m[egos], 5] = flag[egos]
 
         # per connection, the ten vehicles nearest the junction (nine plus the ego's place)
         nearest = self._nearest(snap, N_NEAREST + 1)
