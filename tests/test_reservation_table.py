@@ -315,3 +315,61 @@ def test_committed_order_lets_an_hv_standing_in_the_junction_wait_for_the_cav_it
     # a CAV standing there is committed as before
     cavs = builder.build(movement, dist, np.zeros(2), 5.0, is_hv=np.zeros(2, bool))
     assert list(cavs.rank) == [1, 0]
+
+
+def right_of_way_net(yields: list[list[bool]]) -> SimpleNamespace:
+    """A stand-in for a net whose movement i yields to movement j where `yields[i][j]`."""
+    return SimpleNamespace(yields=np.array(yields))
+
+
+def test_a_cav_that_can_still_stop_gives_way_to_an_hv_with_the_right_of_way():
+    """A, a CAV 2 m before its line at 3 m/s, holds the point 7 m ahead over slots 23-40 and
+    is assigned first. B, an HV whose movement has the right of way over A's, 20 m before its
+    line at 10 m/s, asks for slots 25-30: the paper's table has B clash, though B does not read
+    it; with `hv_right_of_way` A clashes and holds nothing back, so B is clear. At 6 m/s A
+    cannot stop (7.2 m at 2.5 m/s^2; B 10 m out then), so it does not give way; an HV that
+    yields to A, and a CAV with the right of way, do not make it either. Further out (41 m,
+    slots 46-51) B asks for nothing of A's, but the 1 s gap (10 slots) around its claim does."""
+    movement, dist, speed = np.array([0, 1]), np.array([2.0, 20.0]), np.array([3.0, 10.0])
+    hv, cavs = np.array([False, True]), np.zeros(2, bool)
+    a_yields, b_yields = right_of_way_net([[False, True], [False, False]]), \
+        right_of_way_net([[False, False], [True, False]])
+
+    def table(net, dist=dist, speed=speed, is_hv=hv, **kw):
+        cfg = ReservationConfig(hv_right_of_way=1, **kw)
+        return ReservationBuilder(one_point(2), cfg, None, net).build(
+            movement, dist, speed, 5.0, is_hv=is_hv)
+
+    paper = build_table(one_point(2), movement, dist, speed, 5.0, CFG)
+    assert list(paper.clash) == [False, True] and list(paper.rank) == [0, 1]
+    gives = table(a_yields)
+    assert list(gives.clash) == [True, False] and list(gives.clashed) == [False, True]
+    assert not (gives.holder == 0).any()  # A's requests hold nothing
+    committed = table(a_yields, dist=np.array([2.0, 10.0]), speed=np.array([6.0, 10.0]))
+    for other in (committed, table(b_yields), table(a_yields, is_hv=cavs)):
+        assert list(other.clash) == [False, True]
+    far = np.array([2.0, 41.0])
+    assert not table(a_yields, dist=far, hv_gap=0.0).clash.any()
+    assert list(table(a_yields, dist=far).clash) == [True, False]
+    with pytest.raises(ValueError, match="right of way"):
+        ReservationBuilder(one_point(2), ReservationConfig(hv_right_of_way=1))
+    with pytest.raises(ValueError, match="HVs"):
+        ReservationBuilder(one_point(2), ReservationConfig(hv_right_of_way=1), None,
+                           a_yields).build(movement, dist, speed, 5.0)
+
+
+def test_turn_speeds_have_a_vehicle_leave_each_point_at_its_turns_speed_limit():
+    """At 8 m/s, 2.5 m before its line, a vehicle leaves the point 5 m past it (rear 5 m
+    behind) at 12.5 m / 8 m/s (slot 15); on a turn limited to 4 m/s, `turn_speeds` has it
+    leave at 12.5 m / 4 m/s (slot 31). Its arrival stays d / v (slot 9), and a turn faster
+    than the vehicle changes nothing."""
+    def held(limit: float, on: int) -> list[int]:
+        builder = ReservationBuilder(one_point(1), ReservationConfig(turn_speeds=on), None,
+                                     SimpleNamespace(junction_speeds=np.array([limit])))
+        table = builder.build(np.array([0]), np.array([2.5]), np.array([8.0]), 5.0)
+        return list(np.flatnonzero(table.holder[0] == 0))
+
+    assert held(4.0, 0) == held(20.0, 1) == list(range(9, 16))
+    assert held(4.0, 1) == list(range(9, 32))
+    with pytest.raises(ValueError, match="speed limits"):
+        ReservationBuilder(one_point(1), ReservationConfig(turn_speeds=1))

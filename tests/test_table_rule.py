@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from harl_aim.control.base import make_controller
+from harl_aim.errors import UsageError
 from harl_aim.evaluate import RunConfig, run_scenario
 from harl_aim.rl.collect import Collector
 from harl_aim.rl.config import TrainConfig
@@ -26,8 +27,9 @@ def test_the_rule_brakes_every_clashing_cav_as_hard_as_its_agent_can_and_speeds_
     process_class = learned_method("harl")
     rule = process_class.table_rule
 
-    def checked(process, batch):
-        actions = rule(process, batch)
+    def checked(process, batch, which="stop"):
+        assert which == "stop"
+        actions = rule(process, batch, which)
         assert process is controller.process
         row = {int(v): r for r, v in enumerate(process.snap.index)}
         for vehicle, action in zip(batch.vehicles, actions):
@@ -43,6 +45,49 @@ def test_the_rule_brakes_every_clashing_cav_as_hard_as_its_agent_can_and_speeds_
                               end_time=run.end_time, seed=1, step_length=run.step_length)
     run_scenario(scenario, controller, run)
     assert seen[True] > 0 and seen[False] > 0, seen  # both branches were taken
+
+
+def test_the_rolling_rule_keeps_a_clashing_cav_able_to_stop_before_its_line(tmp_path):
+    """Under `roll`, HARL's upper agents always get their lowest action (0, so that each step
+    is the lower agent's), a CAV that does not clash or is past its line the highest, and one
+    that clashes before its line the speed change towards the highest speed from which it can
+    stop 1 m before the line at 2 m/s^2 one decision on: never faster, unless it already brakes
+    as hard as it may; most of them keep rolling, braking less than that."""
+    from harl_aim.rl.process import ROLL_MARGIN_M, HierarchicalProcess
+
+    controller = make_controller("harl")
+    run = RunConfig(method="harl", duration=120.0, warmup=0.0, seed=1)
+    scenario = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.2), tmp_path / "scenario",
+                              end_time=run.end_time, seed=1, step_length=run.step_length)
+    seen = {"upper": 0, "go": 0, "roll": 0, "brake": 0}
+
+    def roll(batch):
+        process = controller.process
+        actions = HierarchicalProcess.table_rule(process, batch, "roll")
+        spec = AGENTS[batch.agent]
+        if batch.agent in (1, 3):
+            assert np.all(actions == spec.low)
+            seen["upper"] += len(actions)
+            return actions
+        row = {int(v): r for r, v in enumerate(process.snap.index)}
+        for vehicle, action in zip(batch.vehicles, actions):
+            r = row[int(vehicle)]
+            d, v = process.snap.dist_to_stop[r], process.snap.speed[r]
+            if not process.table.clash[r] or d <= 0:
+                assert action == pytest.approx(spec.high)
+                seen["go"] += 1
+                continue
+            held = process.upper_action[vehicle] / 4
+            can_stop = np.sqrt(2 * 2.0 * max(d - ROLL_MARGIN_M - v * process.period, 0.0))
+            assert v + held + action <= can_stop + 1e-5 or action == pytest.approx(spec.low)
+            seen["brake" if action == pytest.approx(spec.low) else "roll"] += 1
+        return actions
+
+    controller.policy.act = roll
+    run_scenario(scenario, controller, run)
+    assert min(seen.values()) > 0 and seen["roll"] > seen["brake"], seen
+    with pytest.raises(UsageError, match="stop, roll"):
+        controller.process.table_rule(next(iter(controller.process.batches().values())), "halt")
 
 
 def test_table_probe_refuses_a_missing_policy_and_bad_times_in_one_line(tmp_path):

@@ -43,6 +43,12 @@ that brakes for a clash holds its points to the horizon's end; under `go-now` a 
 still stop holds each point from the earliest time it can get there until it would have left
 it going now, and so claims only what it will use if it is let go; one that can no longer stop
 keeps the paper's end.
+
+`hv_right_of_way` (beyond the paper; docs/design.md, "HVs keep their right of way"): HVs do not
+read the table, so the order cannot make one wait. With 1, a CAV that can still stop before its
+line clashes with every HV whose movement has the right of way over its own by the net's
+`<request>` rules and that asks for one of its slots, whatever their order, and that HV is
+clashed; 0 is the paper's table, where only the order decides.
 """
 
 from __future__ import annotations
@@ -92,6 +98,17 @@ class ReservationConfig:
                                 "m/s^2", gt=0)
     go_accel: float = param(1.875, "the acceleration at which a go-now claim leaves its "
                             "points (up to its turn's speed limit)", "m/s^2", gt=0)
+    hv_right_of_way: int = param(0, "a CAV that can still stop clashes with every HV whose "
+                                 "movement has the right of way over its own and asks for one "
+                                 "of its slots, whatever the order (1), or only with vehicles "
+                                 "assigned before it (0, the paper)", "", ge=0, le=1)
+    hv_gap: float = param(1.0, "with hv_right_of_way: the CAV leaves an HV it gives way to "
+                          "this much time before the HV's earliest arrival and after its exit "
+                          "(SUMO's drivers accept gaps of about 1 s: jmTimegapMinor)", "s",
+                          ge=0, le=10)
+    turn_speeds: int = param(0, "a vehicle faster than its turn's speed limit is taken to "
+                             "leave each point at that limit, as SUMO's drivers slow to it "
+                             "(1), or at its speed (0, the paper)", "", ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -159,9 +176,15 @@ class ReservationBuilder:
         if (self.cfg.claim == "go-now" or self.cfg.order == "committed") and net is None:
             raise ValueError("go-now claims and the committed order need the net: its turns' "
                              "speed limits and lanes")
+        if self.cfg.turn_speeds and net is None:
+            raise ValueError("turn_speeds needs the net: its turns' speed limits")
+        self._turn_top = net.junction_speeds if self.cfg.turn_speeds else None
         self._go = None if self.cfg.claim != "go-now" else _GoNow(
             vehicles.accel, vehicles.max_speed, self.cfg.go_accel,
             np.minimum(vehicles.max_speed, net.junction_speeds))
+        if self.cfg.hv_right_of_way and net is None:
+            raise ValueError("hv_right_of_way needs the net: its right of way")
+        self._yields = net.yields if self.cfg.hv_right_of_way else None
         self._lane = None  # per movement: an index of the lane it starts from
         if self.cfg.order == "committed":
             self._lane = np.unique([m.from_lane for m in net.movements], return_inverse=True)[1]
@@ -173,9 +196,10 @@ class ReservationBuilder:
         says which vehicles were assigned at the previous step, `is_hv` (N,) which are HVs
         (needed by `window-yielding-hvs` arrivals and `go-now` claims)."""
         cfg, speed = self.cfg, np.asarray(speed, dtype=float)
-        if is_hv is None and (cfg.arrival == "window-yielding-hvs" or cfg.claim == "go-now"):
-            raise ValueError(f"{cfg.arrival} arrivals and {cfg.claim} claims need to know "
-                             "which vehicles are HVs")
+        if is_hv is None and (cfg.arrival == "window-yielding-hvs" or cfg.claim == "go-now"
+                              or cfg.hv_right_of_way):
+            raise ValueError(f"{cfg.arrival} arrivals, {cfg.claim} claims and HVs' right of "
+                             "way need to know which vehicles are HVs")
         yielding = go_now = None
         standing_hv = np.zeros(len(speed), bool) if is_hv is None else \
             np.asarray(is_hv, bool) & (speed < cfg.stopped_speed)
@@ -187,13 +211,53 @@ class ReservationBuilder:
         committed = (dist_to_stop <= speed ** 2 / (2 * cfg.commit_decel)) & ~standing_hv
         if cfg.claim == "go-now":
             go_now = ~np.asarray(is_hv, bool) & ~committed
+        give_way = None
+        if self._yields is not None:
+            give_way = _GiveWay(self._yields, np.asarray(is_hv, bool),
+                                ~np.asarray(is_hv, bool) & ~committed,
+                                round(cfg.hv_gap / cfg.slot_length), cfg.horizon)
         key = None
         if cfg.order == "committed":
             key = _committed_key(dist_to_stop + self.paths.last[movement], committed,
                                  self._lane[movement], dist_to_stop)
         return _build(self.paths, cfg, movement, dist_to_stop, speed, length,
                       assigned_before, None if cfg.arrival == "speed" else self._reach,
-                      yielding, go_now, self._go, key)
+                      yielding, go_now, self._go, key, give_way, self._turn_top)
+
+
+@dataclass(frozen=True)
+class _GiveWay:
+    """Who gives way to whom whatever the order: the CAVs that can still stop (`cavs`, per
+    vehicle) to the HVs (`hvs`) whose movements they yield to (`yields`, the net's (M, M))."""
+
+    yields: np.ndarray
+    hvs: np.ndarray
+    cavs: np.ndarray
+    gap: int
+    """[slots] an HV's requests are widened by this many slots on each side"""
+    horizon: int
+
+    def clashes(self, cell: np.ndarray, vehicle: np.ndarray, movement: np.ndarray,
+                n_cells: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per (cell, vehicle) request: the CAV's that an HV with the right of way over it also
+        asks for, and the HV's that such a CAV asks for."""
+        m = movement[vehicle]
+        hv, cav = self.hvs[vehicle], self.cavs[vehicle]
+        asked = np.zeros((n_cells, self.yields.shape[0]), dtype=bool)  # (cell, movement)
+        asked[cell[hv], m[hv]] = True
+        if self.gap:  # a slot is asked for when one within `gap` slots of it is
+            by_slot = asked.reshape(-1, self.horizon, asked.shape[1]).astype(np.int32)
+            total = np.pad(np.cumsum(by_slot, axis=1), ((0, 0), (1, 0), (0, 0)))
+            hi = np.minimum(np.arange(self.horizon) + self.gap + 1, self.horizon)
+            lo = np.maximum(np.arange(self.horizon) - self.gap, 0)
+            asked = (total[:, hi] - total[:, lo] > 0).reshape(asked.shape)
+        cav_gives = np.zeros(len(cell), dtype=bool)
+        cav_gives[cav] = (asked[cell[cav]] & self.yields[m[cav]]).any(axis=1)
+        giving = np.zeros_like(asked)
+        giving[cell[cav_gives], m[cav_gives]] = True
+        hv_given = np.zeros(len(cell), dtype=bool)
+        hv_given[hv] = (giving[cell[hv]] & self.yields[:, m[hv]].T).any(axis=1)
+        return cav_gives, hv_given
 
 
 @dataclass(frozen=True)
@@ -241,10 +305,14 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            assigned_before: np.ndarray | None,
            reach: tuple[float, float] | None = None,
            yielding: np.ndarray | None = None, go_now: np.ndarray | None = None,
-           go: _GoNow | None = None, key: np.ndarray | None = None) -> ReservationTable:
+           go: _GoNow | None = None, key: np.ndarray | None = None,
+           give_way: _GiveWay | None = None,
+           turn_top: np.ndarray | None = None) -> ReservationTable:
     """`yielding` (N,): vehicles booked at the paper's d/v whatever `reach` says; `go_now`
     (N,): vehicles booked by `go`'s profile; `key` (N,): the sort key of the assignment order,
-    when the builder made it (the committed order)."""
+    when the builder made it (the committed order); `give_way`: the CAVs that clash with the
+    HVs they yield to whatever the order (`hv_right_of_way`); `turn_top` (M,): the turns'
+    speed limits, which the paper's exits then use in place of a higher speed."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -267,7 +335,7 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     arrive = d_in / v if reach is None else earliest_arrival(d_in, speed[vehicle], *reach)
     if yielding is not None:
         arrive = np.where(yielding[vehicle], d_in / v, arrive)
-    leave = d_out / v
+    leave = d_out / (v if turn_top is None else np.minimum(v, turn_top[movement[vehicle]]))
     if go_now is not None:
         going, v_now = go_now[vehicle], speed[vehicle]
         arrive = np.where(going, earliest_arrival(d_in, v_now, go.accel, go.top), arrive)
@@ -285,16 +353,27 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     interval = np.repeat(np.arange(len(start)), cells)
     slot = start[interval] + np.arange(cells.sum()) - np.repeat(np.cumsum(cells) - cells, cells)
     cell = point[interval] * horizon + slot
+    n_cells = paths.n_points * horizon
     cell_rank = rank[vehicle[interval]]
-    first = np.full(paths.n_points * horizon, n, dtype=np.int64)
-    last = np.full(paths.n_points * horizon, -1, dtype=np.int64)
-    np.minimum.at(first, cell, cell_rank)
-    np.maximum.at(last, cell, cell_rank)
     cell_vehicle = vehicle[interval]
+    cav_gives = hv_given = counts_in = None
+    if give_way is not None:
+        # a CAV that gives way to an HV waits for it: its requests hold nobody back
+        cav_gives, hv_given = give_way.clashes(cell, cell_vehicle, movement, n_cells)
+        giving = np.bincount(cell_vehicle, weights=cav_gives, minlength=n) > 0
+        counts_in = ~giving[cell_vehicle]
+    first = np.full(n_cells, n, dtype=np.int64)
+    last = np.full(n_cells, -1, dtype=np.int64)
+    held = slice(None) if counts_in is None else counts_in
+    np.minimum.at(first, cell[held], cell_rank[held])
+    np.maximum.at(last, cell[held], cell_rank[held])
     # clash: someone assigned earlier holds one of my cells; clashed: someone assigned later
     # asks for one of them (Algorithm 1 writes every request into M, clashing or not)
-    clash = np.bincount(cell_vehicle, weights=first[cell] < cell_rank, minlength=n) > 0
-    clashed = np.bincount(cell_vehicle, weights=last[cell] > cell_rank, minlength=n) > 0
+    ahead, behind = first[cell] < cell_rank, last[cell] > cell_rank
+    if give_way is not None:  # one that gives way holds nothing, so none is clashed by it
+        ahead, behind = ahead | cav_gives, (behind & counts_in) | hv_given
+    clash = np.bincount(cell_vehicle, weights=ahead, minlength=n) > 0
+    clashed = np.bincount(cell_vehicle, weights=behind, minlength=n) > 0
 
     by_rank = np.empty(n + 1, dtype=np.int64)
     by_rank[rank] = np.arange(n)

@@ -135,13 +135,12 @@ class Collector:
         self.folder = Path(folder) if folder else Path(tempfile.mkdtemp(prefix="harl-collect-"))
         self.process_class = learned_method(cfg.method)
         self.agents = self.process_class.agents
+        table = ReservationConfig(arrival=cfg.arrival, clearance=cfg.clearance, order=cfg.order,
+                                  claim=cfg.claim, hv_right_of_way=cfg.hv_right_of_way,
+                                  turn_speeds=cfg.turn_speeds)
+        view = ObservationConfig(layout=cfg.observation, ego_conflict=cfg.ego_conflict)
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
-                                       observation=ObservationConfig(
-                                           layout=cfg.observation, ego_conflict=cfg.ego_conflict),
-                                       reservation=ReservationConfig(arrival=cfg.arrival,
-                                                                     clearance=cfg.clearance,
-                                                                     order=cfg.order,
-                                                                     claim=cfg.claim),
+                                       observation=view, reservation=table,
                                        decision_period=cfg.decision_period)
         self.scenario: Scenario | None = None
         self.episode = 0
@@ -192,7 +191,7 @@ class Collector:
         self.rollout.reset()
     def _act(self, batch: RoleBatch, explore: bool) -> np.ndarray:
         started = time.perf_counter()
-        rule = self._process.table_rule(batch)
+        rule = self._process.table_rule(batch, self.cfg.rule)
         if explore:
             low, high = self._process.action_bounds(batch.agent)
             if self.cfg.start_actions == "table-rule":

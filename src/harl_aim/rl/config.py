@@ -10,7 +10,7 @@ from harl_aim.config import FieldError, check_fields, param
 from harl_aim.reservation.table import ARRIVALS, CLAIMS, ORDERS
 from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.observations import EGO_CONFLICTS, LAYOUTS
-from harl_aim.rl.process import learned_method, reward_scheme
+from harl_aim.rl.process import TABLE_RULES, learned_method, reward_scheme
 from harl_aim.scenario.config import CONTROL_ZONE_M, ScenarioConfig
 
 START_ACTIONS = ("uniform", "table-rule")
@@ -69,6 +69,11 @@ class TrainConfig:
                                "agents may when the table says clash, else speed up; "
                                "docs/design.md, 'Starting from the table's rule')",
                                choices=START_ACTIONS)
+    rule: str = param("stop", "the table's rule that --start-actions table-rule and --imitate "
+                      "follow: brake as hard as the agents may while the table says clash "
+                      "(stop), or keep rolling at the highest speed from which the CAV can "
+                      "still stop before its line (roll; docs/design.md, 'Rolling to the line')",
+                      choices=TABLE_RULES)
     updates_per_step: int = param(1, "gradient updates of each agent per lower decision",
                                   "", ge=0, le=64)
     seed: int = param(1, "seed of the networks, the demand and the random actions", "", ge=0,
@@ -109,6 +114,15 @@ class TrainConfig:
                        "table: until (d + l)/v (speed, the paper), or, while it can still stop, "
                        "as long as going now would take (go-now; docs/design.md, 'Claims for "
                        "going now')", choices=CLAIMS)
+    hv_right_of_way: int = param(0, "in the expected reservation table, a CAV that can still "
+                                 "stop clashes with every HV that has the right of way over "
+                                 "it and asks for one of its slots (with a gap of 1 s), "
+                                 "whatever the order (1; docs/design.md, 'HVs keep their right "
+                                 "of way'), or only with vehicles assigned before it (0, the "
+                                 "paper)", "", ge=0, le=1)
+    turn_speeds: int = param(0, "in the expected reservation table, a vehicle faster than its "
+                             "turn's speed limit leaves each point at that limit (1), or at its "
+                             "speed (0, the paper)", "", ge=0, le=1)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "

@@ -52,6 +52,15 @@ from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.sim.snapshot import Snapshot
 
 TIME_EPS_S = 1e-9
+TABLE_RULES = ("stop", "roll")
+ROLL_DECEL = 2.0
+"""[m/s^2] The `roll` rule keeps a clashing CAV at a speed from which this braking stops it
+(below the table's default `commit_decel`, 2.5, so the CAV still counts as able to stop), or
+from which `ROLL_BRAKING_SHARE` of its agent's strongest braking does where that is less (HARL's
+lower agents brake at most 0.55 m/s per decision: 2.75 m/s^2 at Table 3's 0.2 s, 1.1 at 0.5 s)."""
+ROLL_BRAKING_SHARE = 0.8
+ROLL_MARGIN_M = 1.0
+"""[m] ... that far before its stop line."""
 """Tolerance when comparing simulation times [s] (SUMO's clock is a multiple of its step)."""
 
 
@@ -227,12 +236,35 @@ class DecisionProcess(ABC):
             if command is not None:
                 return command
 
-    def table_rule(self, batch: RoleBatch) -> np.ndarray:
-        """The table's own rule (docs/design.md, "The table's own rule"): the lowest action
-        for each CAV of `batch` that the table says clashes, the highest for every other."""
+    def table_rule(self, batch: RoleBatch, rule: str = "stop") -> np.ndarray:
+        """The table's own rule (docs/design.md, "The table's own rule"), one action for each
+        CAV of `batch`. `stop`: the lowest action for a CAV that the table says clashes, the
+        highest for every other. `roll` ("Rolling to the line"): a CAV that clashes before its
+        line gets the speed change towards the highest speed from which it can still stop
+        `ROLL_MARGIN_M` before the line (at `ROLL_DECEL`, or less); one past it, the highest,
+        to clear the junction; an agent whose action is held over several steps (HARL's upper
+        ones) always the lowest, so that the CAV's own step decides."""
+        if rule not in TABLE_RULES:
+            raise UsageError(f"the table's rule must be one of {', '.join(TABLE_RULES)} "
+                             f"(got {rule!r})")
         low, high = self.action_bounds(batch.agent)
         clash = self._per_vehicle(self.table.clash)[batch.vehicles]
-        return np.where(clash, low, high).astype(np.float32)
+        if rule == "stop":
+            return np.where(clash, low, high).astype(np.float32)
+        held = self._held_part(batch)
+        if held is None:
+            return np.full(len(batch.vehicles), low, dtype=np.float32)
+        d = self._per_vehicle(self.snap.dist_to_stop, np.nan)[batch.vehicles]
+        v = self._per_vehicle(self.snap.speed, np.nan)[batch.vehicles]
+        room = np.maximum(d - ROLL_MARGIN_M - v * self.period, 0.0)  # after one more period
+        decel = min(ROLL_DECEL, ROLL_BRAKING_SHARE * -low / self.period)
+        roll = np.clip(np.sqrt(2 * decel * room) - v - held, low, high)
+        return np.where(clash & (d > 0), roll, high).astype(np.float32)
+
+    def _held_part(self, batch: RoleBatch) -> np.ndarray | None:
+        """Per CAV of `batch`, the part of its next speed change [m/s] already set by a decision
+        held over several steps (none: 0); None when the batch's agent makes such decisions."""
+        return np.zeros(len(batch.vehicles))
 
     @abstractmethod
     def batches(self) -> dict[int, RoleBatch]:
@@ -324,6 +356,11 @@ class HierarchicalProcess(DecisionProcess):
 
     def action_bounds(self, agent: int) -> tuple[float, float]:
         return AGENTS[agent].low, AGENTS[agent].high
+
+    def _held_part(self, batch: RoleBatch) -> np.ndarray | None:
+        if batch.agent in self.UPPER_OF_ZONE.values():
+            return None
+        return self.upper_action[batch.vehicles] / N_RATIO
 
     def _flat(self, obs: Observations, agent: int, extra: np.ndarray) -> np.ndarray:
         return obs.flat(agent, extra if agent in self.LOWER_OF_ZONE.values() else None)
