@@ -254,12 +254,15 @@ def test_a_complete_run_is_known_by_its_policy_digest_not_its_path(tmp_path):
 
 
 @pytest.mark.parametrize("part, added, other", [
-    ("reservation", ("clearance", "order"), {"clearance": 2.3, "order": "entered"}),
+    ("reservation", ("clearance", "order", "hv_right_of_way", "hv_gap", "turn_speeds"),
+     {"clearance": 2.3, "order": "entered", "hv_right_of_way": 1, "hv_gap": 2.0,
+      "turn_speeds": 1}),
     ("observation", ("ego_conflict",), {"ego_conflict": "clash"}),
 ])
 def test_a_run_recorded_before_a_setting_is_reused_at_its_default_only(tmp_path, part, added,
                                                                         other):
-    """A record without a table setting (the clearance, the order) or an observation setting
+    """A record without a table setting (the clearance, the order, HVs' right of way, its gap,
+    the turn speeds) or an observation setting
     (ego_conflict) was made at its default (no clearance, the paper's order and in-conflict
     flag): it is the same run as one at the defaults, and not one at another value."""
     import dataclasses

@@ -104,20 +104,25 @@ def test_table_probe_refuses_a_missing_policy_and_bad_times_in_one_line(tmp_path
         assert len(proc.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("start", ["table-rule", "uniform"])
-def test_the_start_actions_follow_the_rule_with_noise_or_are_uniform(tmp_path, start):
+@pytest.mark.parametrize("start, rule", [("table-rule", "stop"), ("uniform", "stop"),
+                                         ("table-rule", "roll")])
+def test_the_start_actions_follow_the_rule_with_noise_or_are_uniform(tmp_path, start, rule):
     """Before learning starts, `--start-actions table-rule` gives each CAV the rule's action
-    plus noise of a quarter of the range: on average within 0.3 of the range of it, where
-    uniform actions lie half the range from it."""
-    cfg = TrainConfig(start_actions=start, warmup=10.0, episode_length=120.0, seed=3)
+    (`--rule`'s) plus noise of a quarter of the range: on average within 0.3 of the range of
+    it, where uniform actions lie half the range from it. The table settings of training reach
+    the decisions."""
+    cfg = TrainConfig(start_actions=start, rule=rule, warmup=10.0, episode_length=120.0, seed=3,
+                      hv_right_of_way=int(rule == "roll"), turn_speeds=int(rule == "roll"))
     collector = Collector(cfg, ScenarioConfig(flow=900.0, hv_share=0.2), None,
                           folder=tmp_path)
+    table = collector.decision.reservation
+    assert table.hv_right_of_way == table.turn_speeds == int(rule == "roll")
     collector.start(1)
     act, gaps, clashes = collector._act, [], set()
 
     def watched(batch, explore):
         process = collector._process
-        target = process.table_rule(batch)
+        target = process.table_rule(batch, rule)
         actions = act(batch, explore)
         low, high = process.action_bounds(batch.agent)
         gaps.extend(np.abs(actions - target) / (high - low))
