@@ -329,7 +329,8 @@ def test_a_cav_that_can_still_stop_gives_way_to_an_hv_with_the_right_of_way():
     it; with `hv_right_of_way` A clashes and holds nothing back, so B is clear. At 6 m/s A
     cannot stop (7.2 m at 2.5 m/s^2; B 10 m out then), so it does not give way; an HV that
     yields to A, and a CAV with the right of way, do not make it either. Further out (41 m,
-    slots 46-51) B asks for nothing of A's, but the 1 s gap (10 slots) around its claim does."""
+    slots 46-51) B asks for nothing of A's, but the 1 s gap (10 slots) around its claim does.
+    Standing at the front of its lane, B asks A for slots from its earliest arrival on."""
     movement, dist, speed = np.array([0, 1]), np.array([2.0, 20.0]), np.array([3.0, 10.0])
     hv, cavs = np.array([False, True]), np.zeros(2, bool)
     a_yields, b_yields = right_of_way_net([[False, True], [False, False]]), \
@@ -351,6 +352,17 @@ def test_a_cav_that_can_still_stop_gives_way_to_an_hv_with_the_right_of_way():
     far = np.array([2.0, 41.0])
     assert not table(a_yields, dist=far, hv_gap=0.0).clash.any()
     assert list(table(a_yields, dist=far).clash) == [True, False]
+    # B standing 4 m out, at the front of its lane: under window-yielding-hvs the order books
+    # it at d/v, past the horizon; but it may start whenever SUMO sees its gap, and A would
+    # not be that gap: to A it asks from its earliest arrival (9 m from rest at 2.5 m/s^2:
+    # slot 26) on. 10 m out, more than a length, it stands in a queue and does not.
+    from harl_aim.scenario.config import VehicleSpec
+    for b_out, right_of_way, clash in ((4.0, 0, [False, False]), (4.0, 1, [True, False]),
+                                       (10.0, 1, [False, False])):
+        cfg = ReservationConfig(arrival="window-yielding-hvs", hv_right_of_way=right_of_way)
+        t = ReservationBuilder(one_point(2), cfg, VehicleSpec(), a_yields).build(
+            movement, np.array([2.0, b_out]), np.array([3.0, 0.0]), 5.0, is_hv=hv)
+        assert list(t.clash) == clash, (b_out, right_of_way)
     with pytest.raises(ValueError, match="right of way"):
         ReservationBuilder(one_point(2), ReservationConfig(hv_right_of_way=1))
     with pytest.raises(ValueError, match="HVs"):
@@ -373,3 +385,13 @@ def test_turn_speeds_have_a_vehicle_leave_each_point_at_its_turns_speed_limit():
     assert held(4.0, 1) == list(range(9, 32))
     with pytest.raises(ValueError, match="speed limits"):
         ReservationBuilder(one_point(1), ReservationConfig(turn_speeds=1))
+
+
+def test_to_next_point_is_the_distance_to_the_first_point_not_yet_reached():
+    """Points 5 m and 9 m past the line: 2 m before it the next is 7 m ahead, 6 m past it
+    3 m ahead, and past both there is none."""
+    points = ConflictPoints(np.zeros((2, 2)), np.array([[0, 1], [0, 1]]),
+                            np.array([CROSSING, CROSSING]), np.array([[5.0, 9.0], [5.0, 9.0]]))
+    ahead = ReservationBuilder(points, CFG).to_next_point(np.array([0, 0, 1]),
+                                                          np.array([2.0, -6.0, -10.0]))
+    assert list(ahead) == [7.0, 3.0, np.inf]

@@ -49,17 +49,19 @@ def test_the_rule_brakes_every_clashing_cav_as_hard_as_its_agent_can_and_speeds_
 
 def test_the_rolling_rule_keeps_a_clashing_cav_able_to_stop_before_its_line(tmp_path):
     """Under `roll`, HARL's upper agents always get their lowest action (0, so that each step
-    is the lower agent's), a CAV that does not clash or is past its line the highest, and one
-    that clashes before its line the speed change towards the highest speed from which it can
-    stop 1 m before the line at 2 m/s^2 one decision on: never faster, unless it already brakes
-    as hard as it may; most of them keep rolling, braking less than that."""
+    is the lower agent's), a CAV that does not clash the highest, and one that clashes the
+    speed change towards the highest speed from which it can stop 1 m before its line at
+    2 m/s^2 one decision on (never faster, unless it already brakes as hard as it may); most
+    keep rolling, braking less than that. Past its line a clashing CAV does the same towards
+    the next conflict point it has not reached while it can still stop before it at its
+    strongest braking (2.75 m/s^2 at 0.2 s), and otherwise goes on (the highest action)."""
     from harl_aim.rl.process import ROLL_MARGIN_M, HierarchicalProcess
 
     controller = make_controller("harl")
     run = RunConfig(method="harl", duration=120.0, warmup=0.0, seed=1)
     scenario = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.2), tmp_path / "scenario",
                               end_time=run.end_time, seed=1, step_length=run.step_length)
-    seen = {"upper": 0, "go": 0, "roll": 0, "brake": 0}
+    seen = {"upper": 0, "go": 0, "roll": 0, "brake": 0, "inside": 0}
 
     def roll(batch):
         process = controller.process
@@ -69,18 +71,23 @@ def test_the_rolling_rule_keeps_a_clashing_cav_able_to_stop_before_its_line(tmp_
             assert np.all(actions == spec.low)
             seen["upper"] += len(actions)
             return actions
-        row = {int(v): r for r, v in enumerate(process.snap.index)}
+        snap = process.snap
+        row = {int(v): r for r, v in enumerate(snap.index)}
+        ahead = process._tables.to_next_point(snap.movement, snap.dist_to_stop)
         for vehicle, action in zip(batch.vehicles, actions):
             r = row[int(vehicle)]
-            d, v = process.snap.dist_to_stop[r], process.snap.speed[r]
-            if not process.table.clash[r] or d <= 0:
+            d, v, dt = snap.dist_to_stop[r], snap.speed[r], process.period
+            stop_at = d if d > 0 else ahead[r]
+            inside_can_stop = v ** 2 <= 2 * 2.75 * max(stop_at - v * dt, 0.0)
+            if not process.table.clash[r] or (d <= 0 and not inside_can_stop):
                 assert action == pytest.approx(spec.high)
                 seen["go"] += 1
                 continue
             held = process.upper_action[vehicle] / 4
-            can_stop = np.sqrt(2 * 2.0 * max(d - ROLL_MARGIN_M - v * process.period, 0.0))
+            can_stop = np.sqrt(2 * 2.0 * max(stop_at - ROLL_MARGIN_M - v * dt, 0.0))
             assert v + held + action <= can_stop + 1e-5 or action == pytest.approx(spec.low)
             seen["brake" if action == pytest.approx(spec.low) else "roll"] += 1
+            seen["inside"] += d <= 0
         return actions
 
     controller.policy.act = roll

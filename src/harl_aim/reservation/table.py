@@ -189,6 +189,20 @@ class ReservationBuilder:
         if self.cfg.order == "committed":
             self._lane = np.unique([m.from_lane for m in net.movements], return_inverse=True)[1]
 
+    def to_next_point(self, movement: np.ndarray, dist_to_stop: np.ndarray) -> np.ndarray:
+        """[m] From each vehicle's front to where the next conflict point on its path that it
+        has not reached yet begins (its stretch, with a clearance); inf past its last."""
+        paths, movement = self.paths, np.asarray(movement)
+        counts = paths.count[movement]
+        vehicle = np.repeat(np.arange(len(movement)), counts)
+        within = np.arange(len(vehicle)) - np.repeat(np.cumsum(counts) - counts, counts)
+        d_in = np.asarray(dist_to_stop)[vehicle] + paths.enter[paths.first[movement[vehicle]]
+                                                                + within]
+        out = np.full(len(movement), np.inf)
+        ahead = d_in > 0
+        np.minimum.at(out, vehicle[ahead], d_in[ahead])
+        return out
+
     def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
               length: float | np.ndarray, assigned_before: np.ndarray | None = None,
               is_hv: np.ndarray | None = None) -> ReservationTable:
@@ -238,13 +252,17 @@ class _GiveWay:
     horizon: int
 
     def clashes(self, cell: np.ndarray, vehicle: np.ndarray, movement: np.ndarray,
-                n_cells: int) -> tuple[np.ndarray, np.ndarray]:
+                n_cells: int, extra: tuple[np.ndarray, np.ndarray] | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
         """Per (cell, vehicle) request: the CAV's that an HV with the right of way over it also
-        asks for, and the HV's that such a CAV asks for."""
+        asks for, and the HV's that such a CAV asks for; `extra`: more (cell, vehicle)
+        requests of HVs, seen by the CAVs only."""
         m = movement[vehicle]
         hv, cav = self.hvs[vehicle], self.cavs[vehicle]
         asked = np.zeros((n_cells, self.yields.shape[0]), dtype=bool)  # (cell, movement)
         asked[cell[hv], m[hv]] = True
+        if extra is not None:
+            asked[extra[0], movement[extra[1]]] = True
         if self.gap:  # a slot is asked for when one within `gap` slots of it is
             by_slot = asked.reshape(-1, self.horizon, asked.shape[1]).astype(np.int32)
             total = np.pad(np.cumsum(by_slot, axis=1), ((0, 0), (1, 0), (0, 0)))
@@ -283,6 +301,23 @@ def _committed_key(key: np.ndarray, committed: np.ndarray, lane: np.ndarray,
         offset = lane[queue] * (4 * _ENTERED_FIRST)  # keys lie within +-2 _ENTERED_FIRST
         key[queue] = np.maximum.accumulate(key[queue] + offset) - offset
     return key
+
+
+def _cells(arrive: np.ndarray, leave: np.ndarray, d_out: np.ndarray, point: np.ndarray,
+           vehicle: np.ndarray, cfg: ReservationConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The (point, slot) cells (point * horizon + slot) of the intervals from `arrive` to
+    `leave` [s] on `point` that lie within the horizon, each with its `vehicle`."""
+    horizon = cfg.horizon
+    start = np.floor(arrive / cfg.slot_length)
+    end = np.floor(leave / cfg.slot_length)
+    keep = (d_out > 0) & (end >= 0) & (start <= horizon - 1)
+    vehicle, point = vehicle[keep], point[keep]
+    start = np.clip(start[keep], 0, horizon - 1).astype(np.int64)
+    end = np.clip(end[keep], 0, horizon - 1).astype(np.int64)
+    cells = end - start + 1
+    interval = np.repeat(np.arange(len(start)), cells)
+    slot = start[interval] + np.arange(cells.sum()) - np.repeat(np.cumsum(cells) - cells, cells)
+    return point[interval] * horizon + slot, vehicle[interval]
 
 
 def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float,
@@ -341,25 +376,21 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
         arrive = np.where(going, earliest_arrival(d_in, v_now, go.accel, go.top), arrive)
         leave = np.where(going, earliest_arrival(d_out, v_now, go.go_accel,
                                                  go.turn_top[movement[vehicle]]), leave)
-    start = np.floor(arrive / cfg.slot_length)
-    end = np.floor(leave / cfg.slot_length)
-    keep = (d_out > 0) & (end >= 0) & (start <= horizon - 1)
-    vehicle, point = vehicle[keep], point[keep]
-    start = np.clip(start[keep], 0, horizon - 1).astype(np.int64)
-    end = np.clip(end[keep], 0, horizon - 1).astype(np.int64)
-
-    # expand intervals to cells (point, slot)
-    cells = end - start + 1
-    interval = np.repeat(np.arange(len(start)), cells)
-    slot = start[interval] + np.arange(cells.sum()) - np.repeat(np.cumsum(cells) - cells, cells)
-    cell = point[interval] * horizon + slot
+    cell, cell_vehicle = _cells(arrive, leave, d_out, point, vehicle, cfg)
     n_cells = paths.n_points * horizon
-    cell_rank = rank[vehicle[interval]]
-    cell_vehicle = vehicle[interval]
+    cell_rank = rank[cell_vehicle]
     cav_gives = hv_given = counts_in = None
     if give_way is not None:
+        # an HV standing at the front of its lane (within a length of its line, or past it)
+        # may start whenever SUMO sees its gap, and does not wait for a CAV it has the right
+        # of way over: to those CAVs it asks from its earliest arrival
+        extra = None
+        if yielding is not None and reach is not None:
+            late = yielding[vehicle] & (dist_to_stop[vehicle] <= length[vehicle])
+            extra = _cells(earliest_arrival(d_in[late], speed[vehicle[late]], *reach),
+                           leave[late], d_out[late], point[late], vehicle[late], cfg)
         # a CAV that gives way to an HV waits for it: its requests hold nobody back
-        cav_gives, hv_given = give_way.clashes(cell, cell_vehicle, movement, n_cells)
+        cav_gives, hv_given = give_way.clashes(cell, cell_vehicle, movement, n_cells, extra)
         giving = np.bincount(cell_vehicle, weights=cav_gives, minlength=n) > 0
         counts_in = ~giving[cell_vehicle]
     first = np.full(n_cells, n, dtype=np.int64)

@@ -241,9 +241,10 @@ class DecisionProcess(ABC):
         CAV of `batch`. `stop`: the lowest action for a CAV that the table says clashes, the
         highest for every other. `roll` ("Rolling to the line"): a CAV that clashes before its
         line gets the speed change towards the highest speed from which it can still stop
-        `ROLL_MARGIN_M` before the line (at `ROLL_DECEL`, or less); one past it, the highest,
-        to clear the junction; an agent whose action is held over several steps (HARL's upper
-        ones) always the lowest, so that the CAV's own step decides."""
+        `ROLL_MARGIN_M` before the line (at `ROLL_DECEL`, or less); one past it, the same
+        towards the next conflict point it has not reached while it can still stop before that
+        point, else the highest, to clear the junction; an agent whose action is held over
+        several steps (HARL's upper ones) always the lowest, so that the CAV's step decides."""
         if rule not in TABLE_RULES:
             raise UsageError(f"the table's rule must be one of {', '.join(TABLE_RULES)} "
                              f"(got {rule!r})")
@@ -256,10 +257,18 @@ class DecisionProcess(ABC):
             return np.full(len(batch.vehicles), low, dtype=np.float32)
         d = self._per_vehicle(self.snap.dist_to_stop, np.nan)[batch.vehicles]
         v = self._per_vehicle(self.snap.speed, np.nan)[batch.vehicles]
-        room = np.maximum(d - ROLL_MARGIN_M - v * self.period, 0.0)  # after one more period
-        decel = min(ROLL_DECEL, ROLL_BRAKING_SHARE * -low / self.period)
+        # where it would stop: its line, or once past it the next conflict point it has not
+        # reached, if it still can (at its step's strongest braking); else it goes on
+        ahead = self._per_vehicle(self._tables.to_next_point(self.snap.movement,
+                                                             self.snap.dist_to_stop),
+                                  np.inf)[batch.vehicles]
+        stop_at = np.where(d > 0, d, ahead)
+        strongest = -low / self.period
+        can_stop = (d > 0) | (v ** 2 <= 2 * strongest * np.maximum(stop_at - v * self.period, 0))
+        room = np.maximum(stop_at - ROLL_MARGIN_M - v * self.period, 0.0)  # a period on
+        decel = min(ROLL_DECEL, ROLL_BRAKING_SHARE * strongest)
         roll = np.clip(np.sqrt(2 * decel * room) - v - held, low, high)
-        return np.where(clash & (d > 0), roll, high).astype(np.float32)
+        return np.where(clash & can_stop & np.isfinite(stop_at), roll, high).astype(np.float32)
 
     def _held_part(self, batch: RoleBatch) -> np.ndarray | None:
         """Per CAV of `batch`, the part of its next speed change [m/s] already set by a decision
