@@ -1,0 +1,30 @@
+"""scripts/approach_counts.py: the vehicles each approach passed in a run's measured time."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPT = [sys.executable, str(ROOT / "scripts" / "approach_counts.py")]
+HEADER = "vehicle,movement,movement_name,type,t_cross_s,measured\n"
+
+
+def test_counts_only_measured_vehicles_that_crossed_per_approach(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "vehicles.csv").write_text(HEADER + "".join([
+        "v0,1,S2C_0->C2N_0 straight,hv,10.0,1\n",
+        "v1,3,S2C_1->C2W_1 left,cav,20.0,1\n",
+        "v2,9,N2C_0->C2S_0 straight,cav,6.0,1\n",
+        "v3,9,N2C_0->C2S_0 straight,cav,,1\n",      # never left the window
+        "v4,13,W2C_0->C2E_0 straight,hv,50.0,0\n",  # in the warm-up
+    ]))
+    out = subprocess.run([*SCRIPT, str(run)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == f"{run}: 3 vehicles; N2C 1 (6.0 s), S2C 2 (15.0 s)"
+
+
+def test_a_folder_without_vehicles_is_one_line_and_exit_2(tmp_path):
+    out = subprocess.run([*SCRIPT, str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    assert "no vehicles.csv" in out.stderr
