@@ -156,6 +156,14 @@ class _PathConflictPoints:
         self.last = np.array([d[-1] if len(d) else 0.0 for _, d in per])
         self.n_points = conflicts.count
 
+    def of_vehicles(self, movement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One entry per (vehicle, conflict point on its path), in path order: the vehicle's
+        row, and the point's index into these flat arrays."""
+        counts = self.count[movement]
+        vehicle = np.repeat(np.arange(len(movement)), counts)
+        within = np.arange(len(vehicle)) - np.repeat(np.cumsum(counts) - counts, counts)
+        return vehicle, self.first[movement[vehicle]] + within
+
 
 class ReservationBuilder:
     """Builds the table of one junction from snapshots; the path arrays are made once."""
@@ -192,12 +200,9 @@ class ReservationBuilder:
     def to_next_point(self, movement: np.ndarray, dist_to_stop: np.ndarray) -> np.ndarray:
         """[m] From each vehicle's front to where the next conflict point on its path that it
         has not reached yet begins (its stretch, with a clearance); inf past its last."""
-        paths, movement = self.paths, np.asarray(movement)
-        counts = paths.count[movement]
-        vehicle = np.repeat(np.arange(len(movement)), counts)
-        within = np.arange(len(vehicle)) - np.repeat(np.cumsum(counts) - counts, counts)
-        d_in = np.asarray(dist_to_stop)[vehicle] + paths.enter[paths.first[movement[vehicle]]
-                                                                + within]
+        movement = np.asarray(movement)
+        vehicle, flat = self.paths.of_vehicles(movement)
+        d_in = np.asarray(dist_to_stop)[vehicle] + self.paths.enter[flat]
         out = np.full(len(movement), np.inf)
         ahead = d_in > 0
         np.minimum.at(out, vehicle[ahead], d_in[ahead])
@@ -358,10 +363,7 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     rank[np.argsort(key, kind="stable")] = np.arange(n)
 
     # one interval per (vehicle, conflict point on its path)
-    counts = paths.count[movement]
-    vehicle = np.repeat(np.arange(n), counts)
-    within = np.arange(len(vehicle)) - np.repeat(np.cumsum(counts) - counts, counts)
-    flat = paths.first[movement[vehicle]] + within
+    vehicle, flat = paths.of_vehicles(movement)
     point = paths.point[flat]
     # front to where the point's stretch begins, and to where the rear leaves it [m]
     d_in = dist_to_stop[vehicle] + paths.enter[flat]

@@ -52,16 +52,16 @@ from harl_aim.scenario.config import CONTROL_ZONE_M
 from harl_aim.sim.snapshot import Snapshot
 
 TIME_EPS_S = 1e-9
+"""Tolerance when comparing simulation times [s] (SUMO's clock is a multiple of its step)."""
 TABLE_RULES = ("stop", "roll")
 ROLL_DECEL = 2.0
 """[m/s^2] The `roll` rule keeps a clashing CAV at a speed from which this braking stops it
-(below the table's default `commit_decel`, 2.5, so the CAV still counts as able to stop), or
-from which `ROLL_BRAKING_SHARE` of its agent's strongest braking does where that is less (HARL's
-lower agents brake at most 0.55 m/s per decision: 2.75 m/s^2 at Table 3's 0.2 s, 1.1 at 0.5 s)."""
+`ROLL_MARGIN_M` before its line (below the table's default `commit_decel`, 2.5, so the CAV
+still counts as able to stop), or from which `ROLL_BRAKING_SHARE` of its agent's strongest
+braking does where that is less (HARL's lower agents brake at most 0.55 m/s per decision:
+2.75 m/s^2 at Table 3's 0.2 s, 1.1 at 0.5 s)."""
 ROLL_BRAKING_SHARE = 0.8
 ROLL_MARGIN_M = 1.0
-"""[m] ... that far before its stop line."""
-"""Tolerance when comparing simulation times [s] (SUMO's clock is a multiple of its step)."""
 
 
 @dataclass(frozen=True)
@@ -249,20 +249,17 @@ class DecisionProcess(ABC):
             raise UsageError(f"the table's rule must be one of {', '.join(TABLE_RULES)} "
                              f"(got {rule!r})")
         low, high = self.action_bounds(batch.agent)
-        clash = self._per_vehicle(self.table.clash)[batch.vehicles]
+        row = self._per_vehicle(np.arange(len(self.snap.index)), -1)[batch.vehicles]
+        clash = self.table.clash[row]
         if rule == "stop":
             return np.where(clash, low, high).astype(np.float32)
         held = self._held_part(batch)
         if held is None:
             return np.full(len(batch.vehicles), low, dtype=np.float32)
-        d = self._per_vehicle(self.snap.dist_to_stop, np.nan)[batch.vehicles]
-        v = self._per_vehicle(self.snap.speed, np.nan)[batch.vehicles]
+        d, v = self.snap.dist_to_stop[row], self.snap.speed[row]
         # where it would stop: its line, or once past it the next conflict point it has not
         # reached, if it still can (at its step's strongest braking); else it goes on
-        ahead = self._per_vehicle(self._tables.to_next_point(self.snap.movement,
-                                                             self.snap.dist_to_stop),
-                                  np.inf)[batch.vehicles]
-        stop_at = np.where(d > 0, d, ahead)
+        stop_at = np.where(d > 0, d, self._tables.to_next_point(self.snap.movement[row], d))
         strongest = -low / self.period
         can_stop = (d > 0) | (v ** 2 <= 2 * strongest * np.maximum(stop_at - v * self.period, 0))
         room = np.maximum(stop_at - ROLL_MARGIN_M - v * self.period, 0.0)  # a period on
