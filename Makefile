@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --no-compile -e .
 	# byte-compile on every core at once (pip does it file by file); a third-party file that
 	# does not compile is left to import time, as pip leaves it: its status and warnings ignored
-	-$(BIN)/python -m compileall -q -j 0 $(VENV)/lib > /dev/null 2>&1
+	$(BIN)/python -m compileall -q -j 0 $(VENV)/lib > /dev/null 2>&1 || true
 	touch $(STAMP)
 
 # the test and lint tools: `make test` and `make lint` only, so that `make demo` skips them

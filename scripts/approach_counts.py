@@ -43,7 +43,12 @@ def main(argv: list[str] | None = None) -> int:
               "`harl-aim evaluate` is needed)", file=sys.stderr)
         return 2
     for run in runs:
-        counts = approach_counts(run)
+        try:
+            counts = approach_counts(run)
+        except (KeyError, ValueError, csv.Error) as e:
+            print(f"approach_counts: {run / 'vehicles.csv'} is not a run's vehicles.csv "
+                  f"(needs movement_name, t_cross_s and measured: {e})", file=sys.stderr)
+            return 2
         total = sum(n for n, _ in counts.values())
         cells = ", ".join(f"{a} {n} ({t:.1f} s)" for a, (n, t) in counts.items())
         print(f"{run}: {total} vehicles; {cells or 'none crossed'}")

@@ -28,3 +28,10 @@ def test_a_folder_without_vehicles_is_one_line_and_exit_2(tmp_path):
     out = subprocess.run([*SCRIPT, str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
     assert "no vehicles.csv" in out.stderr
+
+
+def test_a_broken_vehicles_file_is_one_line_and_exit_2(tmp_path):
+    (tmp_path / "vehicles.csv").write_text("vehicle,speed\nv0,abc\n")
+    out = subprocess.run([*SCRIPT, str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    assert "is not a run's vehicles.csv" in out.stderr and not out.stdout
