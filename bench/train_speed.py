@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 from harl_aim.rl.config import SACConfig, TrainConfig
+from harl_aim.rl.observations import LAYOUTS
 from harl_aim.rl.sac import resolved_precision
 from harl_aim.rl.trainer import Trainer
 from harl_aim.scenario import ScenarioConfig
@@ -45,12 +46,15 @@ def main() -> None:
                    help=f"units per hidden layer (default train's, {SACConfig.hidden})")
     p.add_argument("--precision", default=SACConfig.precision,
                    help=f"float32, bfloat16 or auto (default train's, {SACConfig.precision})")
+    p.add_argument("--observation", default=TrainConfig.observation, choices=LAYOUTS,
+                   help=f"the agents' view, as train's --observation (default "
+                        f"{TrainConfig.observation})")
     p.add_argument("--workers", type=int, default=1,
                    help="simulation workers on Ray; 0: in the learner's process (default 1)")
     args = p.parse_args()
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     cfg = TrainConfig(method=args.method, episode_length=args.episode_length, warmup=60.0,
-                      learning_starts=0.0, seed=7)
+                      learning_starts=0.0, seed=7, observation=args.observation)
     sac = SACConfig(hidden=args.hidden, precision=args.precision)
     scenario = ScenarioConfig(flow=args.flow, hv_share=args.hv_share)
     with tempfile.TemporaryDirectory() as tmp:
@@ -72,7 +76,8 @@ def main() -> None:
         cfg.warmup + cfg.episode_length
     updates = trainer.updates() - updates_before
     where = f"{args.workers} worker(s) on Ray" if args.workers else "one process"
-    print(f"{args.method} at {args.flow:g} veh/lane/h, HV share {args.hv_share:g}, hidden "
+    print(f"{args.method} at {args.flow:g} veh/lane/h, HV share {args.hv_share:g}, "
+          f"{args.observation} observations ({trainer.learner.n_obs} inputs), hidden "
           f"{args.hidden}, {resolved_precision(sac.precision)} precision, {where}, after "
           f"{filled} untimed epoch(s): {simulated:g} s simulated "
           f"({cfg.warmup:g} s uncontrolled warm-up per episode) in {wall:.1f} s wall, "

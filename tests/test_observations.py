@@ -134,3 +134,44 @@ def test_ego_conflict_clash_shows_the_ego_whether_it_must_give_way(tmp_path, lay
         else:
             x[flag][:, 4] = 0
     np.testing.assert_array_equal(x["either"], x["clash"])
+
+
+def test_stopping_inputs_are_the_distance_to_where_the_ego_must_stop_and_its_speed_margin(
+        tmp_path):
+    """With `stopping`, the local x gains two inputs and keeps its seven: the distance to the
+    line (past it, to the next conflict point not reached) over 300 m, and how much slower
+    than the speed from which 2 m/s^2 stops it 1 m before that point, a period on, it drives,
+    over 15 m/s; both 1 once no point is ahead. The flat view refuses them in one line."""
+    from harl_aim.config import FieldError
+    from harl_aim.reservation import ReservationConfig
+    from harl_aim.rl.observations import ObservationConfig
+    from harl_aim.rl.process import DecisionConfig, HierarchicalProcess
+
+    sc = build_scenario(ScenarioConfig(flow=1200.0, hv_share=0.3), tmp_path, end_time=120.0,
+                        seed=3)
+    snap = _snapshot(sc, 400)
+    x = {}
+    for stopping in (0, 1):
+        process = HierarchicalProcess(sc, DecisionConfig(
+            observation=ObservationConfig(layout="local", stopping=stopping),
+            reservation=ReservationConfig(clearance=2.3), decision_period=0.2))
+        process.begin(snap)
+        x[stopping] = process.obs.x
+    rows = process.rows
+    assert x[0].shape == (len(rows), 7) and x[1].shape == (len(rows), 9)
+    np.testing.assert_array_equal(x[1][:, :7], x[0])
+    d, v = snap.dist_to_stop[rows], snap.speed[rows]
+    ahead = process._tables.to_next_point(snap.movement[rows], d)
+    stop_at = np.where(d > 0, d, ahead)
+    none = ~np.isfinite(stop_at)
+    assert (d > 0).any() and (d <= 0).any()  # before the line and inside the junction
+    margin = (np.sqrt(2 * 2.0 * np.maximum(stop_at - 1.0 - 0.2 * v, 0)) - v) / 15.0
+    np.testing.assert_allclose(x[1][~none, 7], np.minimum(stop_at[~none] / 300.0, 1), atol=1e-6)
+    np.testing.assert_allclose(x[1][~none, 8], np.clip(margin[~none], -1, 1), atol=1e-6)
+    assert np.all(x[1][none, 7:] == 1.0)
+    past_the_last = ObservationBuilder(sc, ObservationConfig(layout="local", stopping=1))
+    assert np.array_equal(past_the_last._stopping(np.array([9.0]), np.array([np.inf]),
+                                                  np.array([0.0])), [[1.0, 1.0]])
+    assert (x[1][~none, 8] < 0).any() and (x[1][~none, 8] > 0).any()
+    with pytest.raises(FieldError, match="needs layout local"):
+        ObservationConfig(stopping=1)

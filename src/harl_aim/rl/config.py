@@ -131,6 +131,10 @@ class TrainConfig:
                               "clashing or clashed (either, the paper), or clashing alone, the "
                               "table asking it to give way (clash; docs/design.md, 'Teaching "
                               "the table's rule')", choices=EGO_CONFLICTS)
+    stopping_inputs: int = param(0, "with --observation local, the ego's distance to where it "
+                                 "must be able to stop and its speed margin there as two more "
+                                 "inputs (1; docs/design.md, 'Stopping inputs'), or not (0)",
+                                 "", ge=0, le=1)
     mix_nets: str = param("", "comma-separated nets to train over, one per episode in turn "
                           "(default: the generated junction; needs --observation local); none: "
                           "--net alone", allowed="paths of .net.xml files, or default")
@@ -159,6 +163,9 @@ class TrainConfig:
         if len(set(self.nets)) > 1 and self.observation != "local":
             raise FieldError("mix_nets", "several nets need --observation local: the flat "
                              "view has one input per connection of a single junction")
+        if self.stopping_inputs and self.observation != "local":
+            raise FieldError("stopping_inputs", "needs --observation local: the flat view has "
+                             "no place for the ego's own inputs")
         learned_method(self.method)  # an unknown name is one line naming the known ones
         reward_scheme(self.rewards)
         for name, (low, high) in (("mix_flows", (0.0, 3600.0)), ("mix_hv_shares", (0.0, 1.0))):

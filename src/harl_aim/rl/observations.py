@@ -18,6 +18,11 @@ docs/design.md ("Observations").
 one policy can be trained on several nets and run on a net it never saw:
 - x  (7,): the ego alone: speed, signed distance to its stop line over `position_scale`, left,
   right, in-conflict, inside the junction, its path's length through the junction over 50 m;
+  with `stopping` 1, two more: the distance to where it must be able to stop (its line; past
+  it, the next conflict point it has not reached) over `position_scale` (1 where there is
+  none), and its speed margin there, the highest speed from which it can still stop before
+  that point at the `roll` rule's braking less its speed, over the maximum speed, in [-1, 1]
+  (1 where there is none; docs/design.md, "Stopping inputs");
 - G  (K, 10): the K = `neighbours` vehicles nearest the ego within `neighbour_range`, nearest
   first, in the ego's frame: present, forward and right offsets over the range, speed,
   relative heading (sin, cos), HV, movements conflict, in conflict with the ego in the table,
@@ -31,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harl_aim.config import check_fields, param
+from harl_aim.config import FieldError, check_fields, param
 from harl_aim.reservation.table import ReservationTable
 from harl_aim.scenario.build import Scenario
 from harl_aim.sim.snapshot import Snapshot
@@ -41,6 +46,7 @@ N_NEAREST = 9
 LAYOUTS = ("flat", "local")
 EGO_CONFLICTS = ("either", "clash")
 N_EGO_LOCAL = 7
+N_EGO_STOPPING = 2
 N_NEIGHBOUR_LOCAL = 10
 JUNCTION_PATH_SCALE_M = 50.0
 #: Value of a grid cell holding a stopped vehicle: the paper's "speed of the occupant" would be
@@ -65,9 +71,20 @@ class ObservationConfig:
                               "clashing or clashed (either, the paper), or clashing alone, the "
                               "table asking it to give way (clash; docs/design.md, 'Teaching "
                               "the table's rule')", choices=EGO_CONFLICTS)
+    stopping: int = param(0, "with layout local, the ego's distance to where it must be able "
+                          "to stop and its speed margin there as two more inputs (1; "
+                          "docs/design.md, 'Stopping inputs'), or not (0)", "", ge=0, le=1)
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.stopping and self.layout != "local":
+            raise FieldError("stopping", "needs layout local: the flat view has no place for "
+                             "the ego's own inputs")
+
+    @property
+    def n_ego(self) -> int:
+        """Inputs of the ego's own row x with layout local."""
+        return N_EGO_LOCAL + N_EGO_STOPPING * self.stopping
 
 
 @dataclass(frozen=True)
@@ -75,7 +92,7 @@ class Observations:
     """Arrays for the egos given, row e of each is ego e."""
 
     x: np.ndarray
-    """(E, N_c, 6); with layout local (E, 7)"""
+    """(E, N_c, 6); with layout local (E, 7), (E, 9) with stopping inputs"""
     G: np.ndarray
     """(E, N_c, 9, 6); with layout local (E, K, 10)"""
     R: np.ndarray
@@ -125,7 +142,7 @@ class ObservationBuilder:
         side, n_c, cfg = self.cfg.grid_size, self.n_connections, self.cfg
         grid = np.zeros((0, side, side, 3))
         if cfg.layout == "local":
-            return Observations(np.zeros((0, N_EGO_LOCAL)),
+            return Observations(np.zeros((0, cfg.n_ego)),
                                 np.zeros((0, cfg.neighbours, N_NEIGHBOUR_LOCAL)), grid, grid)
         return Observations(np.zeros((0, n_c, N_FEATURES)),
                             np.zeros((0, n_c, N_NEAREST, N_FEATURES)), grid, grid)
@@ -138,9 +155,12 @@ class ObservationBuilder:
             rel, np.clip(snap.speed / self.max_speed, 0.0, 1.0), (snap.angle % 360.0) / 360.0,
             self.is_left[snap.movement], in_conflict.astype(float)]).astype(np.float32)
 
-    def observe(self, snap: Snapshot, table: ReservationTable,
-                egos: np.ndarray) -> Observations:
-        """Observations of the vehicles at snapshot rows `egos` (typically every CAV)."""
+    def observe(self, snap: Snapshot, table: ReservationTable, egos: np.ndarray,
+                stopping: tuple[np.ndarray, np.ndarray] | None = None) -> Observations:
+        """Observations of the vehicles at snapshot rows `egos` (typically every CAV).
+        `stopping` (with `ObservationConfig.stopping` only): per ego, the distance to where it
+        must be able to stop [m] (inf: nowhere) and the highest speed from which it still can
+        [m/s], as the decision process's `roll` rule reckons them."""
         cfg, n_c = self.cfg, self.n_connections
         egos = np.asarray(egos, dtype=np.int64)
         n_e = len(egos)
@@ -152,6 +172,11 @@ class ObservationBuilder:
         m = snap.movement
         if cfg.layout == "local":
             x, G = self._local(snap, lc, egos, flag)
+            if cfg.stopping:
+                if stopping is None:
+                    raise ValueError("ObservationConfig.stopping needs the egos' stopping "
+                                     "points and speeds")
+                x = np.column_stack([x, self._stopping(snap.speed[egos], *stopping)])
             R, R_fine = self._grids(snap, feats, egos, lc, (cfg.cell, cfg.cell_fine))
             return Observations(x, G, R, R_fine)
 
@@ -227,6 +252,15 @@ class ObservationBuilder:
         rows[~present.ravel()] = 0.0
         G[:, :take] = rows.reshape(n_e, take, N_NEIGHBOUR_LOCAL)
         return x, G
+
+    def _stopping(self, speed: np.ndarray, stop_at: np.ndarray,
+                  stop_speed: np.ndarray) -> np.ndarray:
+        """(E, 2) the stopping inputs of x (the module's docstring)."""
+        none = ~np.isfinite(stop_at)
+        return np.column_stack([
+            np.where(none, 1.0, np.clip(stop_at / self.cfg.position_scale, 0.0, 1.0)),
+            np.where(none, 1.0, np.clip((stop_speed - speed) / self.max_speed, -1.0, 1.0)),
+        ]).astype(np.float32)
 
     def _nearest(self, snap: Snapshot, count: int) -> np.ndarray:
         """(N_c, count) snapshot rows of the vehicles nearest the junction per connection, -1

@@ -205,7 +205,8 @@ class DecisionProcess(ABC):
         self._clear[snap.index], self._zone[snap.index] = table.status == ASSIGNED, self.zone
         self.rows = np.flatnonzero(~snap.is_hv & np.isin(self.zone, (AREA, JUNCTION)))
         """Snapshot rows of the CAVs in the area or the junction: the agents' vehicles."""
-        self.obs = self._observer.observe(snap, table, self.rows)
+        stopping = self._stopping(self.rows) if self.config.observation.stopping else None
+        self.obs = self._observer.observe(snap, table, self.rows, stopping)
 
     def _entry_terms(self) -> np.ndarray:
         """Per vehicle index, the stop-line term of the reward scheme in the step that has just
@@ -257,15 +258,25 @@ class DecisionProcess(ABC):
         if held is None:
             return np.full(len(batch.vehicles), low, dtype=np.float32)
         d, v = self.snap.dist_to_stop[row], self.snap.speed[row]
-        # where it would stop: its line, or once past it the next conflict point it has not
-        # reached, if it still can (at its step's strongest braking); else it goes on
-        stop_at = np.where(d > 0, d, self._tables.to_next_point(self.snap.movement[row], d))
+        stop_at, stop_speed = self._stopping(row)
+        # past its line it stops before the next point only if it still can (at its step's
+        # strongest braking); else it goes on
         strongest = -low / self.period
         can_stop = (d > 0) | (v ** 2 <= 2 * strongest * np.maximum(stop_at - v * self.period, 0))
-        room = np.maximum(stop_at - ROLL_MARGIN_M - v * self.period, 0.0)  # a period on
-        decel = min(ROLL_DECEL, ROLL_BRAKING_SHARE * strongest)
-        roll = np.clip(np.sqrt(2 * decel * room) - v - held, low, high)
+        roll = np.clip(stop_speed - v - held, low, high)
         return np.where(clash & can_stop & np.isfinite(stop_at), roll, high).astype(np.float32)
+
+    def _stopping(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per snapshot row, where the CAV must be able to stop, its line or once past it the
+        next conflict point it has not reached (inf past its last) [m], and the highest speed
+        from which the `roll` rule's braking stops it `ROLL_MARGIN_M` before that point, a
+        period on [m/s]: what that rule keeps a clashing CAV to, and the stopping inputs."""
+        d, v = self.snap.dist_to_stop[rows], self.snap.speed[rows]
+        stop_at = np.where(d > 0, d, self._tables.to_next_point(self.snap.movement[rows], d))
+        room = np.maximum(stop_at - ROLL_MARGIN_M - v * self.period, 0.0)
+        strongest = -min(self.action_bounds(a)[0] for a in self.agents) / self.period
+        decel = min(ROLL_DECEL, ROLL_BRAKING_SHARE * strongest)
+        return stop_at, np.sqrt(2 * decel * room)
 
     def _held_part(self, batch: RoleBatch) -> np.ndarray | None:
         """Per CAV of `batch`, the part of its next speed change [m/s] already set by a decision
