@@ -49,6 +49,15 @@ def test_imitation_loss_by_hand_leaves_out_rows_without_a_guide():
     assert torch.isfinite(mean.grad).all() and mean.grad[0, 1, 0] == 0.0
 
 
+def test_imitation_loss_by_hand_weights_the_rows_where_the_guide_holds_the_cav_back():
+    # half range 2, top 4: row 0's guide 4 is the top (weight 1), row 1's guide 0 is below it
+    # (weight 1 + 3); gaps 0.5 and 0.5 half ranges: (0.25 + 4 x 0.25) / 2 rows
+    mean = t(3.0, 1.0).reshape(1, 2, 1)
+    guides, half, top = t(4.0, 0.0).reshape(1, 2, 1), t(2.0).reshape(1, 1, 1), t(4.0)
+    assert imitation_loss(mean, guides, half, top, 3.0).item() == pytest.approx(0.625)
+    assert imitation_loss(mean, guides, half, top, 0.0).item() == pytest.approx(0.25)
+
+
 def test_imitation_pulls_the_mean_action_to_the_guides_and_is_off_by_default():
     rng = np.random.default_rng(3)
     batch = _batch(rng, 64, 5)._replace(guides=np.full((64, 1), 2.5, dtype=np.float32))

@@ -38,6 +38,8 @@ from harl_aim.rl.config import SACConfig
 # log-std bounds of the Gaussian before tanh, as in the reference implementation of
 # Haarnoja et al. (softlearning) and SB3's LOG_STD_MIN/MAX
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
+BRAKE_TOLERANCE = 1e-3
+"""A guide this far (in half action ranges) below the highest action holds the CAV back."""
 
 
 def mlp(n_in: int, n_out: int, hidden: int) -> nn.Sequential:
@@ -87,15 +89,21 @@ def policy_loss(log_pi: torch.Tensor, q_new: torch.Tensor, alpha: torch.Tensor) 
     return (alpha * log_pi - q_new).mean(-1)
 
 
-def imitation_loss(mean_actions: torch.Tensor, guides: torch.Tensor,
-                   scale: torch.Tensor) -> torch.Tensor:
+def imitation_loss(mean_actions: torch.Tensor, guides: torch.Tensor, scale: torch.Tensor,
+                   top: torch.Tensor | None = None, brake_weight: float = 0.0) -> torch.Tensor:
     """(G,) mean squared gap between the policy's mean actions and a demonstrator's, in units of
     half the action range (TD3+BC's (pi(s) - a)^2 on actions in [-1, 1]); rows without a
-    demonstrator's action (NaN) count for nothing."""
+    demonstrator's action (NaN) count for nothing. With `brake_weight` b, a row whose guide is
+    below `top` (the highest action) counts 1 + b times, over the same count of rows."""
     known = ~torch.isnan(guides)
-    gap = torch.where(known, (mean_actions - torch.nan_to_num(guides)) / scale, 0.0)
+    guide = torch.nan_to_num(guides)
+    gap = torch.where(known, (mean_actions - guide) / scale, 0.0)
     rows = known.all(-1).sum(-1).clamp(min=1)
-    return gap.pow(2).sum((-2, -1)) / rows
+    squares = gap.pow(2)
+    if brake_weight > 0:
+        below = known & (guide < top - BRAKE_TOLERANCE * scale)
+        squares = squares * (1.0 + brake_weight * below)
+    return squares.sum((-2, -1)) / rows
 
 
 def alpha_loss(log_alpha: torch.Tensor, log_pi: torch.Tensor,
@@ -354,7 +362,8 @@ class SAC:
         actor_loss = policy_loss(log_pi, q_new, alpha)
         logs = {}
         if cfg.imitate > 0:
-            imitation = imitation_loss(mean_actions, guides, self.actor.scale)
+            imitation = imitation_loss(mean_actions, guides, self.actor.scale,
+                                       self.actor.bias + self.actor.scale, cfg.imitate_brake)
             actor_loss = actor_loss + cfg.imitate * q_new.detach().abs().mean(-1) * imitation
             logs["train/imitation_loss"] = imitation
         self.actor_opt.zero_grad()
