@@ -280,26 +280,6 @@ def test_committed_order_puts_first_the_vehicles_that_can_no_longer_stop():
         ReservationBuilder(points, ReservationConfig(order="committed"))
 
 
-def test_commit_point_first_point_keeps_a_vehicle_crawling_at_its_line_able_to_stop():
-    """A crawls at 0.27 m/s 1 cm before its line (its point 0.6 m in), B comes at 13.8 m/s
-    32 m out (its point 3 m in). With `line`, A cannot stop before its line at 2.5 m/s^2
-    (1.5 cm), so both count as committed and A, nearer its last point, goes first: B, which
-    cannot stop either, clashes (session 24's collision at HV share 0.2). With `first-point`,
-    A can stop long before its point, so B goes first and A clashes."""
-    points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
-                            np.array([[0.6], [3.0]]))
-    movement, dist, speed = np.array([0, 1]), np.array([0.01, 32.0]), np.array([0.27, 13.8])
-
-    def committed(point):
-        return ReservationBuilder(points, ReservationConfig(order="committed",
-                                                            commit_point=point),
-                                  None, lanes_net("a", "b")).build(movement, dist, speed, 5.0)
-    assert list(committed("line").rank) == [0, 1] and list(committed("line").clash) == \
-        [False, True]
-    assert list(committed("first-point").rank) == [1, 0]
-    assert list(committed("first-point").clash) == [True, False]
-
-
 def test_committed_order_never_puts_a_vehicle_before_the_one_ahead_on_its_lane():
     """A (going straight, its last point 12 m in) stands 2 m before its line and B (turning
     off, its last point 3 m in) 9 m behind it on the same lane, 14 m from its last point against

@@ -69,7 +69,6 @@ assignment (its RL action is not applied; it holds its speed). UNASSIGNED: clash
 assigned before ("conflicted and unassigned" until the next step)."""
 ARRIVALS = ("speed", "window", "window-yielding-hvs")
 ORDERS = ("last-point", "entered", "committed")
-COMMIT_POINTS = ("line", "first-point")
 CLAIMS = ("speed", "go-now")
 
 
@@ -97,11 +96,6 @@ class ReservationConfig:
     commit_decel: float = param(2.5, "the braking under which a vehicle counts as able to "
                                 "stop before its stop line (go-now claims, committed order)",
                                 "m/s^2", gt=0)
-    commit_point: str = param("line", "where a vehicle must be able to stop at commit_decel "
-                              "to count as able to stop: its stop line (line), or where the "
-                              "first conflict point on its path begins (first-point; "
-                              "docs/design.md, 'Committed at the first point')",
-                              choices=COMMIT_POINTS)
     go_accel: float = param(1.875, "the acceleration at which a go-now claim leaves its "
                             "points (up to its turn's speed limit)", "m/s^2", gt=0)
     hv_right_of_way: int = param(0, "a CAV that can still stop clashes with every HV whose "
@@ -199,13 +193,6 @@ class ReservationBuilder:
         if self.cfg.hv_right_of_way and net is None:
             raise ValueError("hv_right_of_way needs the net: its right of way")
         self._yields = net.yields if self.cfg.hv_right_of_way else None
-        self._first_point = None  # per movement: where its first point begins [m]
-        if self.cfg.commit_point == "first-point":
-            paths, some = self.paths, self.paths.count > 0
-            self._first_point = np.zeros(len(paths.count))
-            if some.any():
-                self._first_point[some] = np.minimum.reduceat(paths.enter,
-                                                              paths.first[:-1][some])
         self._lane = None  # per movement: an index of the lane it starts from
         if self.cfg.order == "committed":
             self._lane = np.unique([m.from_lane for m in net.movements], return_inverse=True)[1]
@@ -240,9 +227,7 @@ class ReservationBuilder:
         # past its line a vehicle can no longer stop before it, except an HV standing there:
         # SUMO holds it for its foes (a left-turner waiting inside the junction), so it does
         # not go first, or it and the CAV it waits for would wait for each other
-        room = dist_to_stop if self._first_point is None else \
-            dist_to_stop + self._first_point[movement]
-        committed = (room <= speed ** 2 / (2 * cfg.commit_decel)) & ~standing_hv
+        committed = (dist_to_stop <= speed ** 2 / (2 * cfg.commit_decel)) & ~standing_hv
         if cfg.claim == "go-now":
             go_now = ~np.asarray(is_hv, bool) & ~committed
         give_way = None

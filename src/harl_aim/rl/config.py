@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from harl_aim.config import FieldError, check_fields, param
-from harl_aim.reservation.table import ARRIVALS, CLAIMS, COMMIT_POINTS, ORDERS
+from harl_aim.reservation.table import ARRIVALS, CLAIMS, ORDERS
 from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.observations import EGO_CONFLICTS, LAYOUTS
 from harl_aim.rl.process import TABLE_RULES, learned_method, reward_scheme
@@ -125,11 +125,6 @@ class TrainConfig:
                                  "whatever the order (1; docs/design.md, 'HVs keep their right "
                                  "of way'), or only with vehicles assigned before it (0, the "
                                  "paper)", "", ge=0, le=1)
-    commit_point: str = param("line", "in the expected reservation table, where a vehicle "
-                              "must be able to stop to count as able to stop: its stop line "
-                              "(line), or where its first conflict point begins (first-point; "
-                              "docs/design.md, 'Committed at the first point')",
-                              choices=COMMIT_POINTS)
     turn_speeds: int = param(0, "in the expected reservation table, a vehicle faster than its "
                              "turn's speed limit leaves each point at that limit (1), or at its "
                              "speed (0, the paper)", "", ge=0, le=1)
