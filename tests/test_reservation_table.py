@@ -387,6 +387,28 @@ def test_turn_speeds_have_a_vehicle_leave_each_point_at_its_turns_speed_limit():
         ReservationBuilder(one_point(1), ReservationConfig(turn_speeds=1))
 
 
+def test_queues_have_a_vehicle_reach_a_point_no_earlier_than_the_one_ahead_on_its_movement():
+    """One point 5 m past every line. L stands 2 m before its line (the paper's d/v: 70 s,
+    beyond the horizon); F drives behind it on the same movement at 10 m/s, C and G on the
+    others. Without `queues` F claims slots 14-18, as if it could pass L, and clashes with C;
+    with it F reaches the point after L, beyond the horizon, and claims nothing. G, as fast
+    and as far but on another movement, still claims its slots and clashes with C."""
+    movement = np.array([0, 0, 1, 2])  # L, F, C, G
+    dist, speed = np.array([2.0, 9.0, 5.0, 9.0]), np.array([0.0, 10.0, 10.0, 10.0])
+
+    def table(on: int):
+        return build_table(one_point(), movement, dist, speed, 5.0,
+                           ReservationConfig(queues=on))
+
+    off, on = table(0), table(1)
+    # C (assigned before F and G) holds 10-15; F, assigned next, what is left of its 14-18
+    assert list(off.holder[0, 10:19]) == [2] * 6 + [1] * 3
+    assert list(off.clash) == [False, True, False, True]
+    assert list(on.holder[0, 10:19]) == [2] * 6 + [3] * 3  # F asks for nothing: G holds 16-18
+    assert list(on.clash) == [False, False, False, True]
+    assert list(on.rank) == list(off.rank)
+
+
 def test_to_next_point_is_the_distance_to_the_first_point_not_yet_reached():
     """Points 5 m and 9 m past the line: 2 m before it the next is 7 m ahead, 6 m past it
     3 m ahead, and past both there is none."""

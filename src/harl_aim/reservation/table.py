@@ -109,6 +109,9 @@ class ReservationConfig:
     turn_speeds: int = param(0, "a vehicle faster than its turn's speed limit is taken to "
                              "leave each point at that limit, as SUMO's drivers slow to it "
                              "(1), or at its speed (0, the paper)", "", ge=0, le=1)
+    queues: int = param(0, "a vehicle is taken to reach each conflict point no earlier than "
+                        "the vehicle ahead of it on its movement, which it cannot pass (1), or "
+                        "as early as its own speed allows (0, the paper)", "", ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -325,6 +328,23 @@ def _cells(arrive: np.ndarray, leave: np.ndarray, d_out: np.ndarray, point: np.n
     return point[interval] * horizon + slot, vehicle[interval]
 
 
+def _behind_leaders(arrive: np.ndarray, vehicle: np.ndarray, flat: np.ndarray,
+                    dist_to_stop: np.ndarray) -> np.ndarray:
+    """`arrive` (one per (vehicle, point on its path) entry) raised to the arrival of every
+    vehicle ahead on the same movement at the same point: a queue reaches a point in its order."""
+    # the entries point by point (`flat` names a movement's point), front of the queue first
+    order = np.lexsort((dist_to_stop[vehicle], flat))
+    a = arrive[order]
+    finite = np.isfinite(a)
+    top = float(np.max(np.abs(a[finite]))) + 1.0 if finite.any() else 1.0
+    # a running maximum within each point's run of entries: each run lifted above the last
+    run = np.cumsum(np.r_[True, flat[order][1:] != flat[order][:-1]]) - 1
+    lifted = np.where(finite, a, top) + run * (2 * top)
+    out = np.empty_like(arrive)
+    out[order] = np.where(finite, np.maximum.accumulate(lifted) - run * (2 * top), a)
+    return out
+
+
 def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float,
                      max_speed: float | np.ndarray) -> np.ndarray:
     """[s] The earliest time a vehicle at speed `v` can cover `d` metres, accelerating at
@@ -378,6 +398,9 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
         arrive = np.where(going, earliest_arrival(d_in, v_now, go.accel, go.top), arrive)
         leave = np.where(going, earliest_arrival(d_out, v_now, go.go_accel,
                                                  go.turn_top[movement[vehicle]]), leave)
+    if cfg.queues:
+        arrive = _behind_leaders(arrive, vehicle, flat, dist_to_stop)
+        leave = np.maximum(leave, arrive)
     cell, cell_vehicle = _cells(arrive, leave, d_out, point, vehicle, cfg)
     n_cells = paths.n_points * horizon
     cell_rank = rank[cell_vehicle]

@@ -128,6 +128,10 @@ class TrainConfig:
     turn_speeds: int = param(0, "in the expected reservation table, a vehicle faster than its "
                              "turn's speed limit leaves each point at that limit (1), or at its "
                              "speed (0, the paper)", "", ge=0, le=1)
+    queues: int = param(0, "in the expected reservation table, a vehicle reaches each conflict "
+                        "point no earlier than the vehicle ahead of it on its movement (1; "
+                        "docs/design.md, 'Queues keep their order'), or as early as its own "
+                        "speed allows (0, the paper)", "", ge=0, le=1)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "
