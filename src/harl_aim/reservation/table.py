@@ -260,23 +260,20 @@ class _GiveWay:
     horizon: int
 
     def clashes(self, cell: np.ndarray, vehicle: np.ndarray, movement: np.ndarray,
-                n_cells: int, extra: tuple[np.ndarray, np.ndarray] | None = None
-                ) -> tuple[np.ndarray, np.ndarray]:
+                n_cells: int, hv_intervals: list[_Intervals]) -> tuple[np.ndarray, np.ndarray]:
         """Per (cell, vehicle) request: the CAV's that an HV with the right of way over it also
-        asks for, and the HV's that such a CAV asks for; `extra`: more (cell, vehicle)
-        requests of HVs, seen by the CAVs only."""
+        asks for, and the HV's that such a CAV asks for. `hv_intervals`: the HVs' requests as
+        intervals (their own, and any they make of the CAVs only), widened here by the gap."""
         m = movement[vehicle]
         hv, cav = self.hvs[vehicle], self.cavs[vehicle]
         asked = np.zeros((n_cells, self.yields.shape[0]), dtype=bool)  # (cell, movement)
-        asked[cell[hv], m[hv]] = True
-        if extra is not None:
-            asked[extra[0], movement[extra[1]]] = True
-        if self.gap:  # a slot is asked for when one within `gap` slots of it is
-            by_slot = asked.reshape(-1, self.horizon, asked.shape[1]).astype(np.int32)
-            total = np.pad(np.cumsum(by_slot, axis=1), ((0, 0), (1, 0), (0, 0)))
-            hi = np.minimum(np.arange(self.horizon) + self.gap + 1, self.horizon)
-            lo = np.maximum(np.arange(self.horizon) - self.gap, 0)
-            asked = (total[:, hi] - total[:, lo] > 0).reshape(asked.shape)
+        for point, start, end, who in hv_intervals:
+            # a slot is asked for when one within `gap` slots of it is: each interval, as it
+            # lies within the horizon, widened by the gap on both sides
+            wide_cell, wide_who = _expand(point, np.maximum(start - self.gap, 0),
+                                          np.minimum(end + self.gap, self.horizon - 1), who,
+                                          self.horizon)
+            asked[wide_cell, movement[wide_who]] = True
         cav_gives = np.zeros(len(cell), dtype=bool)
         cav_gives[cav] = (asked[cell[cav]] & self.yields[m[cav]]).any(axis=1)
         giving = np.zeros_like(asked)
@@ -311,17 +308,25 @@ def _committed_key(key: np.ndarray, committed: np.ndarray, lane: np.ndarray,
     return key
 
 
-def _cells(arrive: np.ndarray, leave: np.ndarray, d_out: np.ndarray, point: np.ndarray,
-           vehicle: np.ndarray, cfg: ReservationConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The (point, slot) cells (point * horizon + slot) of the intervals from `arrive` to
-    `leave` [s] on `point` that lie within the horizon, each with its `vehicle`."""
+_Intervals = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""Requests as (point, first slot, last slot, vehicle), the slots within the horizon."""
+
+
+def _intervals(arrive: np.ndarray, leave: np.ndarray, d_out: np.ndarray, point: np.ndarray,
+               vehicle: np.ndarray, cfg: ReservationConfig) -> _Intervals:
+    """The parts within the horizon of the intervals from `arrive` to `leave` [s] on `point`,
+    each with its `vehicle`, in slots."""
     horizon = cfg.horizon
     start = np.floor(arrive / cfg.slot_length)
     end = np.floor(leave / cfg.slot_length)
     keep = (d_out > 0) & (end >= 0) & (start <= horizon - 1)
-    vehicle, point = vehicle[keep], point[keep]
-    start = np.clip(start[keep], 0, horizon - 1).astype(np.int64)
-    end = np.clip(end[keep], 0, horizon - 1).astype(np.int64)
+    return (point[keep], np.clip(start[keep], 0, horizon - 1).astype(np.int64),
+            np.clip(end[keep], 0, horizon - 1).astype(np.int64), vehicle[keep])
+
+
+def _expand(point: np.ndarray, start: np.ndarray, end: np.ndarray, vehicle: np.ndarray,
+            horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (point, slot) cells (point * horizon + slot) of intervals, each with its vehicle."""
     cells = end - start + 1
     interval = np.repeat(np.arange(len(start)), cells)
     slot = start[interval] + np.arange(cells.sum()) - np.repeat(np.cumsum(cells) - cells, cells)
@@ -401,7 +406,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     if cfg.queues:
         arrive = _behind_leaders(arrive, vehicle, flat, dist_to_stop)
         leave = np.maximum(leave, arrive)
-    cell, cell_vehicle = _cells(arrive, leave, d_out, point, vehicle, cfg)
+    requests = _intervals(arrive, leave, d_out, point, vehicle, cfg)
+    cell, cell_vehicle = _expand(*requests, horizon)
     n_cells = paths.n_points * horizon
     cell_rank = rank[cell_vehicle]
     cav_gives = hv_given = counts_in = None
@@ -409,13 +415,17 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
         # an HV standing at the front of its lane (within a length of its line, or past it)
         # may start whenever SUMO sees its gap, and does not wait for a CAV it has the right
         # of way over: to those CAVs it asks from its earliest arrival
-        extra = None
+        by_hv = give_way.hvs[requests[3]]
+        hv_requests = [tuple(x[by_hv] for x in requests)]
         if yielding is not None and reach is not None:
             late = yielding[vehicle] & (dist_to_stop[vehicle] <= length[vehicle])
-            extra = _cells(earliest_arrival(d_in[late], speed[vehicle[late]], *reach),
-                           leave[late], d_out[late], point[late], vehicle[late], cfg)
+            hv_requests.append(_intervals(earliest_arrival(d_in[late], speed[vehicle[late]],
+                                                           *reach),
+                                          leave[late], d_out[late], point[late], vehicle[late],
+                                          cfg))
         # a CAV that gives way to an HV waits for it: its requests hold nobody back
-        cav_gives, hv_given = give_way.clashes(cell, cell_vehicle, movement, n_cells, extra)
+        cav_gives, hv_given = give_way.clashes(cell, cell_vehicle, movement, n_cells,
+                                               hv_requests)
         giving = np.bincount(cell_vehicle, weights=cav_gives, minlength=n) > 0
         counts_in = ~giving[cell_vehicle]
     first = np.full(n_cells, n, dtype=np.int64)
