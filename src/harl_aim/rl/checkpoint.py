@@ -159,8 +159,8 @@ class Policy:
         """The deterministic (mean) action for every vehicle of the batch."""
         if len(batch.obs) == 0:
             return np.zeros(0, dtype=np.float32)
-        _, _, mean = self.actors[batch.agent](torch.as_tensor(batch.obs, dtype=torch.float32))
-        return mean.numpy().reshape(-1)
+        obs = torch.as_tensor(batch.obs, dtype=torch.float32)
+        return self.actors[batch.agent].mean_action(obs).numpy().reshape(-1)
 
 
 def load_policy(path: Path, method: str) -> Policy:

@@ -69,6 +69,11 @@ class Actor(nn.Module):
         log_pi = (normal.log_prob(u) - torch.log(self.scale * (1 - y.pow(2)) + 1e-6)).sum(-1)
         return y * self.scale + self.bias, log_pi, torch.tanh(mean) * self.scale + self.bias
 
+    def mean_action(self, obs: torch.Tensor) -> torch.Tensor:
+        """The deterministic (mean) action alone: no sample drawn, no probability computed."""
+        mean, _ = self.body(obs).chunk(2, dim=-1)
+        return torch.tanh(mean) * self.scale + self.bias
+
 
 # Each loss is a mean over the batch (the last dimension): one value per member for a group's
 # (G, B) inputs. Their sum over members has each member's own gradient.
