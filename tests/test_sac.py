@@ -125,6 +125,17 @@ def test_squashed_policy_stays_in_bounds_and_log_prob_is_finite():
     assert math.isclose(agent.alpha.item(), 0.2, rel_tol=1e-6)
 
 
+def test_an_exported_actors_mean_action_is_its_forward_passs_and_draws_no_random_number():
+    actor = SAC(3, np.array([-2.0, 0.0]), np.array([2.0, 1.0]), seed=1).export_actor()
+    obs = torch.randn(50, 3) * 5
+    with torch.no_grad():
+        _, _, mean = actor(obs)
+        state = torch.random.get_rng_state()
+        alone = actor.mean_action(obs)
+    assert torch.equal(alone, mean)
+    assert torch.equal(torch.random.get_rng_state(), state)
+
+
 def _batch(rng, n, dim):
     return Batch(rng.uniform(-1, 1, (n, dim)).astype(np.float32),
                  rng.uniform(-1, 1, (n, 1)).astype(np.float32),
