@@ -112,6 +112,9 @@ class ReservationConfig:
     queues: int = param(0, "a vehicle is taken to reach each conflict point no earlier than "
                         "the vehicle ahead of it on its movement, which it cannot pass (1), or "
                         "as early as its own speed allows (0, the paper)", "", ge=0, le=1)
+    occupancy: int = param(0, "a vehicle whose body is on a conflict point's stretch now holds "
+                           "it before every other vehicle, whatever the order (1), or as the "
+                           "order has it (0, the paper)", "", ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -428,8 +431,14 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
                                                hv_requests)
         giving = np.bincount(cell_vehicle, weights=cav_gives, minlength=n) > 0
         counts_in = ~giving[cell_vehicle]
+    if cfg.occupancy:
+        # a vehicle on a point's stretch now is there before anyone the order puts first:
+        # its cells of that point rank below every rank (rank - n), in the order among such
+        on_now = np.zeros((n, paths.n_points), dtype=bool)
+        on_now[vehicle, point] = (d_in <= 0) & (d_out > 0)
+        cell_rank = np.where(on_now[cell_vehicle, cell // horizon], cell_rank - n, cell_rank)
     first = np.full(n_cells, n, dtype=np.int64)
-    last = np.full(n_cells, -1, dtype=np.int64)
+    last = np.full(n_cells, -n - 1, dtype=np.int64)
     held = slice(None) if counts_in is None else counts_in
     np.minimum.at(first, cell[held], cell_rank[held])
     np.maximum.at(last, cell[held], cell_rank[held])
@@ -444,7 +453,7 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     by_rank = np.empty(n + 1, dtype=np.int64)
     by_rank[rank] = np.arange(n)
     by_rank[n] = -1
-    holder = by_rank[first].reshape(paths.n_points, horizon)
+    holder = by_rank[np.where(first < 0, first + n, first)].reshape(paths.n_points, horizon)
     before = np.zeros(n, dtype=bool) if assigned_before is None else assigned_before
     status = np.where(~clash, ASSIGNED, np.where(before, HOLD, UNASSIGNED))
     return ReservationTable(holder >= 0, holder, rank, clash, clashed, status)
