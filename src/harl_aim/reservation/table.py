@@ -113,8 +113,9 @@ class ReservationConfig:
                         "the vehicle ahead of it on its movement, which it cannot pass (1), or "
                         "as early as its own speed allows (0, the paper)", "", ge=0, le=1)
     occupancy: int = param(0, "a vehicle whose body is on a conflict point's stretch now holds "
-                           "it before every other vehicle, whatever the order (1), or as the "
-                           "order has it (0, the paper)", "", ge=0, le=1)
+                           "it against every vehicle that can still stop before its line, "
+                           "whatever the order (1), or as the order has it (0, the paper)", "",
+                           ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -247,7 +248,8 @@ class ReservationBuilder:
                                  self._lane[movement], dist_to_stop)
         return _build(self.paths, cfg, movement, dist_to_stop, speed, length,
                       assigned_before, None if cfg.arrival == "speed" else self._reach,
-                      yielding, go_now, self._go, key, give_way, self._turn_top)
+                      yielding, go_now, self._go, key, give_way, self._turn_top,
+                      ~committed if cfg.occupancy else None)
 
 
 @dataclass(frozen=True)
@@ -375,7 +377,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            yielding: np.ndarray | None = None, go_now: np.ndarray | None = None,
            go: _GoNow | None = None, key: np.ndarray | None = None,
            give_way: _GiveWay | None = None,
-           turn_top: np.ndarray | None = None) -> ReservationTable:
+           turn_top: np.ndarray | None = None,
+           can_stop: np.ndarray | None = None) -> ReservationTable:
     """`yielding` (N,): vehicles booked at the paper's d/v whatever `reach` says; `go_now`
     (N,): vehicles booked by `go`'s profile; `key` (N,): the sort key of the assignment order,
     when the builder made it (the committed order); `give_way`: the CAVs that clash with the
@@ -431,14 +434,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
                                                hv_requests)
         giving = np.bincount(cell_vehicle, weights=cav_gives, minlength=n) > 0
         counts_in = ~giving[cell_vehicle]
-    if cfg.occupancy:
-        # a vehicle on a point's stretch now is there before anyone the order puts first:
-        # its cells of that point rank below every rank (rank - n), in the order among such
-        on_now = np.zeros((n, paths.n_points), dtype=bool)
-        on_now[vehicle, point] = (d_in <= 0) & (d_out > 0)
-        cell_rank = np.where(on_now[cell_vehicle, cell // horizon], cell_rank - n, cell_rank)
     first = np.full(n_cells, n, dtype=np.int64)
-    last = np.full(n_cells, -n - 1, dtype=np.int64)
+    last = np.full(n_cells, -1, dtype=np.int64)
     held = slice(None) if counts_in is None else counts_in
     np.minimum.at(first, cell[held], cell_rank[held])
     np.maximum.at(last, cell[held], cell_rank[held])
@@ -447,13 +444,23 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     ahead, behind = first[cell] < cell_rank, last[cell] > cell_rank
     if give_way is not None:  # one that gives way holds nothing, so none is clashed by it
         ahead, behind = ahead | cav_gives, (behind & counts_in) | hv_given
+    if can_stop is not None:
+        # `occupancy`: a vehicle whose body is on a point's stretch now holds that point
+        # against every vehicle that can still stop before its line, whatever the order
+        on_now = np.zeros((n, paths.n_points), dtype=bool)
+        on_now[vehicle, point] = (d_in <= 0) & (d_out > 0)
+        on_cell = on_now[cell_vehicle, cell // horizon]
+        stops = can_stop[cell_vehicle]
+        others_on = np.bincount(cell, weights=on_cell, minlength=n_cells)[cell] - on_cell > 0
+        others_stop = np.bincount(cell, weights=stops, minlength=n_cells)[cell] - stops > 0
+        ahead, behind = ahead | (stops & others_on), behind | (on_cell & others_stop)
     clash = np.bincount(cell_vehicle, weights=ahead, minlength=n) > 0
     clashed = np.bincount(cell_vehicle, weights=behind, minlength=n) > 0
 
     by_rank = np.empty(n + 1, dtype=np.int64)
     by_rank[rank] = np.arange(n)
     by_rank[n] = -1
-    holder = by_rank[np.where(first < 0, first + n, first)].reshape(paths.n_points, horizon)
+    holder = by_rank[first].reshape(paths.n_points, horizon)
     before = np.zeros(n, dtype=bool) if assigned_before is None else assigned_before
     status = np.where(~clash, ASSIGNED, np.where(before, HOLD, UNASSIGNED))
     return ReservationTable(holder >= 0, holder, rank, clash, clashed, status)
