@@ -409,31 +409,6 @@ def test_queues_have_a_vehicle_reach_a_point_no_earlier_than_the_one_ahead_on_it
     assert list(on.rank) == list(off.rank)
 
 
-def test_occupancy_has_a_vehicle_on_a_point_hold_it_against_those_that_can_still_stop():
-    """Point 0 is 5 m past the line of movements 0 and 1, point 1 30 m past movement 0's. H
-    (movement 0) stands with its front 1 m past point 0, its body on it until it moves. C
-    (movement 1) is 8 m before its line at 5 m/s (it can stop: 5 m at 2.5 m/s^2) and reaches
-    point 0 in slots 26-36; D, 1 m past its line at 5 m/s, can no longer stop and reaches it in
-    slots 8-18. The paper's order puts D, then C, before H (4 and 13 m from their last points
-    against 24), so both are assigned: C would start into H. With `occupancy` C clashes and
-    waits; D, which cannot stop, keeps its place in the order."""
-    points = ConflictPoints(np.zeros((2, 2)), np.array([[0, 1], [0, 2]]),
-                            np.array([CROSSING, CROSSING]),
-                            np.array([[5.0, 30.0], [5.0, 0.0], [0.0, 5.0]]))
-    movement, dist = np.array([0, 1, 1]), np.array([-6.0, 8.0, -1.0])  # H, C, D
-    speed = np.array([0.0, 5.0, 5.0])
-
-    def table(on: int):
-        return build_table(points, movement, dist, speed, 5.0,
-                           ReservationConfig(occupancy=on))
-
-    off, on = table(0), table(1)
-    assert list(off.rank) == list(on.rank) == [2, 1, 0]
-    assert list(off.clash) == [True, False, False]
-    assert list(on.clash) == [True, True, False]
-    np.testing.assert_array_equal(on.holder, off.holder)  # the order's holders stay
-
-
 def test_to_next_point_is_the_distance_to_the_first_point_not_yet_reached():
     """Points 5 m and 9 m past the line: 2 m before it the next is 7 m ahead, 6 m past it
     3 m ahead, and past both there is none."""

@@ -112,10 +112,6 @@ class ReservationConfig:
     queues: int = param(0, "a vehicle is taken to reach each conflict point no earlier than "
                         "the vehicle ahead of it on its movement, which it cannot pass (1), or "
                         "as early as its own speed allows (0, the paper)", "", ge=0, le=1)
-    occupancy: int = param(0, "a vehicle whose body is on a conflict point's stretch now holds "
-                           "it against every vehicle that can still stop before its line, "
-                           "whatever the order (1), or as the order has it (0, the paper)", "",
-                           ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -248,8 +244,7 @@ class ReservationBuilder:
                                  self._lane[movement], dist_to_stop)
         return _build(self.paths, cfg, movement, dist_to_stop, speed, length,
                       assigned_before, None if cfg.arrival == "speed" else self._reach,
-                      yielding, go_now, self._go, key, give_way, self._turn_top,
-                      ~committed if cfg.occupancy else None)
+                      yielding, go_now, self._go, key, give_way, self._turn_top)
 
 
 @dataclass(frozen=True)
@@ -377,8 +372,7 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            yielding: np.ndarray | None = None, go_now: np.ndarray | None = None,
            go: _GoNow | None = None, key: np.ndarray | None = None,
            give_way: _GiveWay | None = None,
-           turn_top: np.ndarray | None = None,
-           can_stop: np.ndarray | None = None) -> ReservationTable:
+           turn_top: np.ndarray | None = None) -> ReservationTable:
     """`yielding` (N,): vehicles booked at the paper's d/v whatever `reach` says; `go_now`
     (N,): vehicles booked by `go`'s profile; `key` (N,): the sort key of the assignment order,
     when the builder made it (the committed order); `give_way`: the CAVs that clash with the
@@ -444,16 +438,6 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     ahead, behind = first[cell] < cell_rank, last[cell] > cell_rank
     if give_way is not None:  # one that gives way holds nothing, so none is clashed by it
         ahead, behind = ahead | cav_gives, (behind & counts_in) | hv_given
-    if can_stop is not None:
-        # `occupancy`: a vehicle whose body is on a point's stretch now holds that point
-        # against every vehicle that can still stop before its line, whatever the order
-        on_now = np.zeros((n, paths.n_points), dtype=bool)
-        on_now[vehicle, point] = (d_in <= 0) & (d_out > 0)
-        on_cell = on_now[cell_vehicle, cell // horizon]
-        stops = can_stop[cell_vehicle]
-        others_on = np.bincount(cell, weights=on_cell, minlength=n_cells)[cell] - on_cell > 0
-        others_stop = np.bincount(cell, weights=stops, minlength=n_cells)[cell] - stops > 0
-        ahead, behind = ahead | (stops & others_on), behind | (on_cell & others_stop)
     clash = np.bincount(cell_vehicle, weights=ahead, minlength=n) > 0
     clashed = np.bincount(cell_vehicle, weights=behind, minlength=n) > 0
 

@@ -137,8 +137,7 @@ class Collector:
         self.agents = self.process_class.agents
         table = ReservationConfig(arrival=cfg.arrival, clearance=cfg.clearance, order=cfg.order,
                                   claim=cfg.claim, hv_right_of_way=cfg.hv_right_of_way,
-                                  turn_speeds=cfg.turn_speeds, queues=cfg.queues,
-                                  occupancy=cfg.occupancy)
+                                  turn_speeds=cfg.turn_speeds, queues=cfg.queues)
         view = ObservationConfig(layout=cfg.observation, ego_conflict=cfg.ego_conflict,
                                  stopping=cfg.stopping_inputs)
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
