@@ -49,8 +49,9 @@ def main() -> None:
     p.add_argument("--observation", default=TrainConfig.observation, choices=LAYOUTS,
                    help=f"the agents' view, as train's --observation (default "
                         f"{TrainConfig.observation})")
-    p.add_argument("--workers", type=int, default=1,
-                   help="simulation workers on Ray; 0: in the learner's process (default 1)")
+    p.add_argument("--workers", type=int, default=0,
+                   help="simulation workers on Ray; 0: in the learner's process, with torch's "
+                        "threads on every core, as `harl-aim train` runs by default (default 0)")
     args = p.parse_args()
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     cfg = TrainConfig(method=args.method, episode_length=args.episode_length, warmup=60.0,
