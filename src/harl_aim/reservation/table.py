@@ -337,16 +337,17 @@ def _behind_leaders(arrive: np.ndarray, vehicle: np.ndarray, flat: np.ndarray,
                     dist_to_stop: np.ndarray) -> np.ndarray:
     """`arrive` (one per (vehicle, point on its path) entry) raised to the arrival of every
     vehicle ahead on the same movement at the same point: a queue reaches a point in its order."""
+    if len(arrive) == 0:
+        return arrive
     # the entries point by point (`flat` names a movement's point), front of the queue first
     order = np.lexsort((dist_to_stop[vehicle], flat))
     a = arrive[order]
-    finite = np.isfinite(a)
-    top = float(np.max(np.abs(a[finite]))) + 1.0 if finite.any() else 1.0
+    top = float(np.max(np.abs(a))) + 1.0  # arrivals are finite: speeds count as >= stopped_speed
     # a running maximum within each point's run of entries: each run lifted above the last
     run = np.cumsum(np.r_[True, flat[order][1:] != flat[order][:-1]]) - 1
-    lifted = np.where(finite, a, top) + run * (2 * top)
+    lifted = a + run * (2 * top)
     out = np.empty_like(arrive)
-    out[order] = np.where(finite, np.maximum.accumulate(lifted) - run * (2 * top), a)
+    out[order] = np.maximum.accumulate(lifted) - run * (2 * top)
     return out
 
 
