@@ -8,7 +8,9 @@ The training runs as `harl-aim train` does, with Table 3's settings (batch 256, 
 every agent per lower step) and train's defaults for the rest unless given. First epochs of
 the policies' actions, not timed, fill the memories with at least a batch each (the learning
 starts when every memory holds one); the next epoch, timed, learns at every decision. No checkpoint
-is written. The last line is `sim_s_per_wall_s=<value>` of the timed epoch.
+is written. The last line is `sim_s_per_wall_s=<value>` of the timed epoch. OpenMP's wait
+policy is left as the user's environment has it, as `harl-aim train` leaves it (docs/design.md,
+"The learner on every core").
 
 Before it, `ceiling` bounds what this CPU can give at these settings: the floating-point
 operations of one update of the group (counted by torch's FlopCounterMode) at the rate of one
@@ -53,7 +55,6 @@ def main() -> None:
                    help="simulation workers on Ray; 0: in the learner's process, with torch's "
                         "threads on every core, as `harl-aim train` runs by default (default 0)")
     args = p.parse_args()
-    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     cfg = TrainConfig(method=args.method, episode_length=args.episode_length, warmup=60.0,
                       learning_starts=0.0, seed=7, observation=args.observation)
     sac = SACConfig(hidden=args.hidden, precision=args.precision)
