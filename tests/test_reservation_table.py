@@ -14,6 +14,7 @@ from harl_aim.reservation import (
     ReservationBuilder,
     ReservationConfig,
 )
+from harl_aim.reservation.table import earliest_arrival
 from harl_aim.scenario.conflicts import CROSSING, ConflictPoints
 
 CFG = ReservationConfig(slot_length=0.1, horizon=100, stopped_speed=0.1)
@@ -166,7 +167,6 @@ def test_window_arrivals_keep_a_stopped_vehicles_claim():
 
 
 def test_earliest_arrival_accelerates_then_cruises():
-    from harl_aim.reservation.table import earliest_arrival
     t = earliest_arrival(np.array([0.0, -2.0, 8.0, 45.0, 100.0]), np.array([0, 0, 0, 0, 15.0]),
                          accel=2.5, max_speed=15.0)
     # 45 m from rest: 6 s to reach 15 m/s (45 m), so exactly 6 s; at top speed 100 m: 6.67 s
@@ -407,6 +407,32 @@ def test_queues_have_a_vehicle_reach_a_point_no_earlier_than_the_one_ahead_on_it
     assert list(on.holder[0, 10:19]) == [2] * 6 + [3] * 3  # F asks for nothing: G holds 16-18
     assert list(on.clash) == [False, False, False, True]
     assert list(on.rank) == list(off.rank)
+
+
+def test_an_order_by_time_puts_a_vehicle_at_speed_before_one_standing_nearer():
+    """One point 5 m past every line, window arrivals. S stands 1 m before its line (6 m from
+    the point); M drives at 15 m/s, far enough out to get there 0.1 s before S can, and still
+    on it when S can arrive. By distance S is first and M clashes; by time M is first and S
+    clashes."""
+    from harl_aim.scenario.config import VehicleSpec
+
+    vehicles = VehicleSpec()
+    s_at = earliest_arrival(np.array([6.0]), np.array([0.0]), vehicles.accel,
+                            vehicles.max_speed)[0]
+    m_to_point = 15.0 * (s_at - 0.1)
+    assert m_to_point > 6.0  # M is the farther
+    movement = np.array([0, 1])
+    dist, speed = np.array([1.0, m_to_point - 5.0]), np.array([0.0, 15.0])
+
+    def table(order_by: str):
+        cfg = ReservationConfig(arrival="window", order_by=order_by)
+        return ReservationBuilder(one_point(), cfg, vehicles).build(movement, dist, speed, 5.0)
+
+    by_distance, by_time = table("distance"), table("time")
+    assert list(by_distance.rank) == [0, 1] and list(by_distance.clash) == [False, True]
+    assert list(by_time.rank) == [1, 0] and list(by_time.clash) == [True, False]
+    with pytest.raises(ValueError, match="order by time need the vehicles"):
+        ReservationBuilder(one_point(), ReservationConfig(order_by="time"))
 
 
 def test_to_next_point_is_the_distance_to_the_first_point_not_yet_reached():

@@ -37,6 +37,12 @@ committed to the junction never waits on a claim of one that can still stop; `co
 first every vehicle that can no longer stop before its line, and never a vehicle before the
 one ahead of it on its lane (which it cannot pass).
 
+`order_by` (beyond the paper; docs/design.md, "Who is first by time") picks what the order
+ranks by: `distance` is the paper's distance to the last conflict point of the path; `time` is
+the earliest time the vehicle can get there (accelerating at the vehicles' acceleration up to
+their top speed), so that a vehicle driving at speed goes before one standing nearer, which
+loses less by waiting. `entered` and `committed` keep their groups and lanes under either.
+
 `claim` (beyond the paper; docs/design.md, "Claims for going now") picks how a CAV's interval
 ends: `speed` is the paper's (d + l)/v, which grows without bound as the CAV slows, so a CAV
 that brakes for a clash holds its points to the horizon's end; under `go-now` a CAV that can
@@ -69,6 +75,7 @@ assignment (its RL action is not applied; it holds its speed). UNASSIGNED: clash
 assigned before ("conflicted and unassigned" until the next step)."""
 ARRIVALS = ("speed", "window", "window-yielding-hvs")
 ORDERS = ("last-point", "entered", "committed")
+ORDER_BY = ("distance", "time")
 CLAIMS = ("speed", "go-now")
 
 
@@ -89,6 +96,9 @@ class ReservationConfig:
                        "point first (last-point, the paper), or the vehicles inside the "
                        "junction before those not yet in it, each group in the paper's order "
                        "(entered)", choices=ORDERS)
+    order_by: str = param("distance", "what the order ranks by: the distance to the last "
+                          "conflict point of the path (distance, the paper) or the earliest "
+                          "time the vehicle can get there (time)", choices=ORDER_BY)
     claim: str = param("speed", "how a CAV's interval on a point ends: at (d + l)/v at its "
                        "speed (speed, the paper), or, while it can still stop before its "
                        "stop line at commit_decel, when going now at go_accel would have "
@@ -176,9 +186,10 @@ class ReservationBuilder:
         """`vehicles`: their acceleration and top speed give the `window` arrivals; `net`:
         its paths give a `clearance` its stretches."""
         self.cfg = cfg or ReservationConfig()
-        if (self.cfg.arrival != "speed" or self.cfg.claim == "go-now") and vehicles is None:
-            raise ValueError("window arrivals and go-now claims need the vehicles' "
-                             "acceleration and top speed")
+        if (self.cfg.arrival != "speed" or self.cfg.claim == "go-now"
+                or self.cfg.order_by == "time") and vehicles is None:
+            raise ValueError("window arrivals, go-now claims and an order by time need the "
+                             "vehicles' acceleration and top speed")
         if self.cfg.clearance > 0 and net is None:
             raise ValueError("a clearance needs the net whose paths it widens the points along")
         self.paths = _PathConflictPoints(conflicts, None if self.cfg.clearance == 0 else
@@ -238,13 +249,14 @@ class ReservationBuilder:
             give_way = _GiveWay(self._yields, np.asarray(is_hv, bool),
                                 ~np.asarray(is_hv, bool) & ~committed,
                                 round(cfg.hv_gap / cfg.slot_length), cfg.horizon)
-        key = None
+        key = dist_to_stop + self.paths.last[movement]  # the paper's: to the last point
+        if cfg.order_by == "time":
+            key = earliest_arrival(key, speed, *self._reach)
         if cfg.order == "committed":
-            key = _committed_key(dist_to_stop + self.paths.last[movement], committed,
-                                 self._lane[movement], dist_to_stop)
+            key = _committed_key(key, committed, self._lane[movement], dist_to_stop)
         return _build(self.paths, cfg, movement, dist_to_stop, speed, length,
-                      assigned_before, None if cfg.arrival == "speed" else self._reach,
-                      yielding, go_now, self._go, key, give_way, self._turn_top)
+                      assigned_before, key, None if cfg.arrival == "speed" else self._reach,
+                      yielding, go_now, self._go, give_way, self._turn_top)
 
 
 @dataclass(frozen=True)
@@ -296,7 +308,7 @@ class _GoNow:
 
 def _committed_key(key: np.ndarray, committed: np.ndarray, lane: np.ndarray,
                    dist_to_stop: np.ndarray) -> np.ndarray:
-    """The committed order's sort key: the paper's `key`, less `_ENTERED_FIRST` for the
+    """The committed order's sort key: `key` (`order_by`'s), less `_ENTERED_FIRST` for the
     vehicles that can no longer stop, and then, lane by lane before the line, never less than
     the key of a vehicle ahead."""
     key = np.where(committed, key - _ENTERED_FIRST, key)
@@ -363,27 +375,25 @@ def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float,
 
 
 _ENTERED_FIRST = 1e6
-"""[m] taken off the order key of a vehicle inside the junction: more than any path is long."""
+"""Taken off the order key of a vehicle inside the junction: more metres than any path is long,
+and more seconds than any arrival takes (`order_by` time)."""
 
 
 def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndarray,
            dist_to_stop: np.ndarray, speed: np.ndarray, length: float | np.ndarray,
-           assigned_before: np.ndarray | None,
+           assigned_before: np.ndarray | None, key: np.ndarray,
            reach: tuple[float, float] | None = None,
            yielding: np.ndarray | None = None, go_now: np.ndarray | None = None,
-           go: _GoNow | None = None, key: np.ndarray | None = None,
-           give_way: _GiveWay | None = None,
+           go: _GoNow | None = None, give_way: _GiveWay | None = None,
            turn_top: np.ndarray | None = None) -> ReservationTable:
-    """`yielding` (N,): vehicles booked at the paper's d/v whatever `reach` says; `go_now`
-    (N,): vehicles booked by `go`'s profile; `key` (N,): the sort key of the assignment order,
-    when the builder made it (the committed order); `give_way`: the CAVs that clash with the
-    HVs they yield to whatever the order (`hv_right_of_way`); `turn_top` (M,): the turns'
-    speed limits, which the paper's exits then use in place of a higher speed."""
+    """`key` (N,): the sort key of the assignment order (`order_by`'s, and the committed
+    order's groups and lanes); `yielding` (N,): vehicles booked at the paper's d/v whatever
+    `reach` says; `go_now` (N,): vehicles booked by `go`'s profile; `give_way`: the CAVs that
+    clash with the HVs they yield to whatever the order (`hv_right_of_way`); `turn_top` (M,):
+    the turns' speed limits, which the paper's exits then use in place of a higher speed."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
-    if key is None:
-        key = dist_to_stop + paths.last[movement]
     if cfg.order == "entered":  # inside the junction first: past the line, dist_to_stop <= 0
         key = np.where(dist_to_stop <= 0, key - _ENTERED_FIRST, key)
     rank[np.argsort(key, kind="stable")] = np.arange(n)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from harl_aim.config import FieldError, check_fields, param
-from harl_aim.reservation.table import ARRIVALS, CLAIMS, ORDERS
+from harl_aim.reservation.table import ARRIVALS, CLAIMS, ORDER_BY, ORDERS
 from harl_aim.rl.hierarchy import LOWER_DT
 from harl_aim.rl.observations import EGO_CONFLICTS, LAYOUTS
 from harl_aim.rl.process import TABLE_RULES, learned_method, reward_scheme
@@ -128,6 +128,10 @@ class TrainConfig:
     turn_speeds: int = param(0, "in the expected reservation table, a vehicle faster than its "
                              "turn's speed limit leaves each point at that limit (1), or at its "
                              "speed (0, the paper)", "", ge=0, le=1)
+    order_by: str = param("distance", "in the expected reservation table, what the order "
+                          "ranks by: the distance to the last conflict point (distance, the "
+                          "paper) or the earliest time the vehicle can get there (time; "
+                          "docs/design.md, 'Who is first by time')", choices=ORDER_BY)
     queues: int = param(0, "in the expected reservation table, a vehicle reaches each conflict "
                         "point no earlier than the vehicle ahead of it on its movement (1; "
                         "docs/design.md, 'Queues keep their order'), or as early as its own "
