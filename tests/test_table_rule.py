@@ -57,7 +57,9 @@ def test_the_rolling_rule_keeps_a_clashing_cav_able_to_stop_before_its_line(tmp_
     strongest braking (2.75 m/s^2 at 0.2 s), and otherwise goes on (the highest action)."""
     from harl_aim.rl.process import ROLL_MARGIN_M, HierarchicalProcess
 
-    controller = make_controller("harl")
+    # a fixed policy file, for its table: under the paper's right of way (the shipped policy's
+    # table gives way to HVs) the CAVs inside the junction clash in these 120 s
+    controller = make_controller("harl", str(ROOT / "candidates/harl-imitate/policy.pt"))
     run = RunConfig(method="harl", duration=120.0, warmup=0.0, seed=1)
     scenario = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.2), tmp_path / "scenario",
                               end_time=run.end_time, seed=1, step_length=run.step_length)
