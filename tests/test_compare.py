@@ -255,9 +255,9 @@ def test_a_complete_run_is_known_by_its_policy_digest_not_its_path(tmp_path):
 
 @pytest.mark.parametrize("part, added, other", [
     ("reservation", ("clearance", "order", "hv_right_of_way", "hv_gap", "turn_speeds",
-                     "queues", "order_by"),
+                     "queues", "order_by", "standing_hvs"),
      {"clearance": 2.3, "order": "entered", "hv_right_of_way": 1, "hv_gap": 2.0,
-      "turn_speeds": 1, "queues": 1, "order_by": "time"}),
+      "turn_speeds": 1, "queues": 1, "order_by": "time", "standing_hvs": 1}),
     ("observation", ("ego_conflict",), {"ego_conflict": "clash"}),
 ])
 def test_a_run_recorded_before_a_setting_is_reused_at_its_default_only(tmp_path, part, added,

@@ -136,6 +136,11 @@ class TrainConfig:
                         "point no earlier than the vehicle ahead of it on its movement (1; "
                         "docs/design.md, 'Queues keep their order'), or as early as its own "
                         "speed allows (0, the paper)", "", ge=0, le=1)
+    standing_hvs: int = param(0, "in the expected reservation table, an HV standing with its "
+                              "body on a conflict point holds it before every other vehicle, "
+                              "whatever the order (1; docs/design.md, 'A standing HV is in the "
+                              "way'), or by its place in the order alone (0, the paper)", "",
+                              ge=0, le=1)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "
