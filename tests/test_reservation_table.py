@@ -327,8 +327,9 @@ def test_standing_hvs_hold_the_point_their_bodies_stand_on_before_everyone():
     points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
                             np.array([[3.0], [4.5]]))
     movement, dist, is_hv = np.array([0, 1]), np.array([-2.0, -5.0]), np.array([False, True])
+    cav_moving = np.array([2.0, 0.0])
 
-    def table(standing_hvs: int, dist=dist, speed=np.array([2.0, 0.0])):
+    def table(standing_hvs: int, dist=dist, speed=cav_moving):
         cfg = ReservationConfig(order="committed", standing_hvs=standing_hvs)
         builder = ReservationBuilder(points, cfg, None, lanes_net("a", "b"))
         return builder.build(movement, dist, speed, 5.0, is_hv=is_hv)
