@@ -217,7 +217,7 @@ def test_a_cav_asks_behind_another_movements_granted_cav_it_stays_clear_of(tmp_p
     ms = sc.net.movements
     lead, follow = next((a.index, b.index) for a in ms for b in ms if a.index != b.index
                         and a.from_lane == b.from_lane
-                        and probe.shared[a.index, b.index] > 0)
+                        and probe.following.shared[a.index, b.index] > 0)
     demand = Demand(depart=np.zeros(2), movement=np.array([lead, follow]),
                     is_hv=np.array([leader_is_hv, False]))
     sc = build_scenario(ScenarioConfig(), tmp_path, end_time=10.0, seed=1, demand=demand)

@@ -317,33 +317,34 @@ def test_committed_order_lets_an_hv_standing_in_the_junction_wait_for_the_cav_it
     assert list(cavs.rank) == [1, 0]
 
 
-def test_standing_hvs_hold_the_point_their_bodies_stand_on_before_everyone():
+def test_a_standing_hv_keeps_out_of_its_point_every_vehicle_that_can_still_stop():
     """The HV turns left and stands 5 m inside the junction, its body (0 to 5 m) on a point
-    4.5 m along its path; a CAV 2 m past its own line, at 2 m/s, needs that point 1 m ahead
-    (committed, so first in the order). The paper's table and the committed order let the CAV
-    go, into the HV; with `standing_hvs` the HV holds the point and the CAV clashes. Once the
-    HV moves it is committed and first anyway, and an HV standing short of the point holds
-    nothing early."""
-    points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
-                            np.array([[3.0], [4.5]]))
-    movement, dist, is_hv = np.array([0, 1]), np.array([-2.0, -5.0]), np.array([False, True])
-    cav_moving = np.array([2.0, 0.0])
+    4.5 m along its path; its last point is 15 m along. A CAV 1 m before its line at 2 m/s (it
+    can still stop) needs the first point 3 m past its line: 4 m from its last point against
+    the HV's 10 m, so the order ranks it first and the paper's table lets it go, into the HV. With `standing_hvs` it clashes (the HV is clashed)
+    and the order stays. A CAV 2 m past its line can no longer stop: it keeps going. Once the
+    HV moves it is committed and first anyway, and one standing short of the point (its
+    front 0.5 m before it) bars nothing."""
+    points = ConflictPoints(np.zeros((2, 2)), np.array([[0, 1], [1, 2]]),
+                            np.array([CROSSING, CROSSING]),
+                            np.array([[3.0, np.nan], [4.5, 15.0], [np.nan, 6.0]]))
+    movement, is_hv = np.array([0, 1]), np.array([False, True])
+    before, hv_on, moving = np.array([1.0, -5.0]), np.array([2.0, 0.0]), np.array([2.0, 1.0])
 
-    def table(standing_hvs: int, dist=dist, speed=cav_moving):
+    def table(standing_hvs: int, dist=before, speed=hv_on):
         cfg = ReservationConfig(order="committed", standing_hvs=standing_hvs)
-        builder = ReservationBuilder(points, cfg, None, lanes_net("a", "b"))
+        builder = ReservationBuilder(points, cfg, None, lanes_net("a", "b", "c"))
         return builder.build(movement, dist, speed, 5.0, is_hv=is_hv)
 
     assert list(table(0).rank) == [0, 1] and not table(0).clash[0]
     on = table(1)
-    assert list(on.rank) == [0, 1]  # the order is the same: the HV holds the point anyway
-    assert list(on.clash) == [True, False] and on.clashed[1]
-    assert (on.holder[0] == 1).all()  # for the whole horizon, as it stands there
-    assert (table(1, speed=np.array([2.0, 1.0])).clash == [True, False]).all()
-    short = table(1, dist=np.array([-2.0, -4.0]))  # its front 0.5 m short of the point
-    assert not short.clash[0] and short.holder[0, 5] == 0  # the CAV, from 0.5 s on
+    assert list(on.rank) == [0, 1] and on.clash[0] and on.clashed[1]
+    assert (on.holder[0] >= 0).all()  # the HV's claim covers the whole horizon
+    assert not table(1, dist=np.array([-2.0, -5.0])).clash[0]
+    assert list(table(1, speed=moving).rank) == [1, 0] and table(1, speed=moving).clash[0]
+    assert not table(1, dist=np.array([1.0, -4.0])).clash[0]
     with pytest.raises(ValueError, match="HVs"):
-        ReservationBuilder(points, ReservationConfig(standing_hvs=1)).build(movement, dist,
+        ReservationBuilder(points, ReservationConfig(standing_hvs=1)).build(movement, before,
                                                                             np.zeros(2), 5.0)
 
 

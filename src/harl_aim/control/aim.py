@@ -28,12 +28,9 @@ import numpy as np
 from harl_aim.config import check_fields, param
 from harl_aim.control.base import Command, Controller
 from harl_aim.scenario.build import Scenario
-from harl_aim.scenario.conflicts import (
-    ConflictZones,
-    compute_conflict_zones,
-    shared_stretches,
-)
+from harl_aim.scenario.conflicts import ConflictZones, compute_conflict_zones
 from harl_aim.scenario.files import CAV_TAU_S
+from harl_aim.sim.following import LaneFollowing
 from harl_aim.sim.snapshot import Snapshot
 
 MAX_PLATOON = 8
@@ -270,8 +267,6 @@ KEEP_TOLERANCE_S = 0.1
 """A granted CAV whose interval in every zone still lies within its booked interval widened by
 this much [s] keeps its booking as granted: one step of control lag, not a change of plan."""
 
-_NO_ROWS = np.zeros(0, dtype=np.int64)
-
 SHIELD_GAP_M = 0.5
 """A CAV braking for a vehicle that stands in a zone ahead stops this far before the zone [m]."""
 
@@ -349,9 +344,9 @@ class AIMController(Controller):
                                np.concatenate([leave + cfg.zone + length, at])))
             self.headway_point.append(np.arange(len(idx) + 1) >= len(idx))
         self._flat = _FlatZones(self.paths, zones, cfg.zone)
-        self.shared = shared_stretches(net, scenario.vehicles.width + cfg.lateral_gap)
-        """(M, M) how far past the line a vehicle of the second movement still follows one of
-        the first, which left the same entrance lane (`_follow`) [m]."""
+        self.following = LaneFollowing(net, scenario.vehicles.width + cfg.lateral_gap,
+                                       scenario.vehicles.length, scenario.vehicles.decel)
+        """Who follows a vehicle of another movement from its entrance lane (`_follow`)."""
         self.path_length = net.path_lengths
         # the slowest speed limit on the way through: the trajectory's cruising speed
         self.v_cruise = np.array([min([scenario.vehicles.max_speed, net.lanes[m.from_lane].speed,
@@ -815,21 +810,9 @@ class AIMController(Controller):
         return ahead
 
     def _other_movement_ahead(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Each vehicle with each vehicle of another movement from its entrance lane that has
-        crossed the line, whose rear is still within their shared stretch and less than
-        SHIELD_GAP_M behind the first's front, if at all: (snapshot row, snapshot row of the
-        one ahead, gap from the first's front to its rear [m]). Once per step: both the
-        asking (`act`) and `_follow` use it."""
-        past = -snap.dist_to_stop
-        inner = np.flatnonzero(past > 0)
-        if len(inner) == 0:
-            return _NO_ROWS, _NO_ROWS, np.zeros(0)
-        m = snap.movement
-        stretch = self.shared[m[inner][None, :], m[:, None]]  # NaN: another lane
-        rear = past[inner][None, :] - self.scenario.vehicles.length
-        gap = rear - past[:, None]
-        r, q = np.nonzero((gap > -SHIELD_GAP_M) & (rear < stretch))
-        return r, inner[q], gap[r, q]
+        """`LaneFollowing.ahead` within SHIELD_GAP_M, once per step: both the asking (`act`)
+        and `_follow` use it."""
+        return self.following.ahead(snap, SHIELD_GAP_M)
 
     def _trails_clear(self, row: int, snap: Snapshot,
                       ahead: tuple[np.ndarray, np.ndarray, np.ndarray]) -> bool:
@@ -856,7 +839,7 @@ class AIMController(Controller):
             rear = s_lead - float(snap.dist_to_stop[lead]) - vehicles.length
             free = np.maximum(0.0, rear - front - SHIELD_GAP_M - FOLLOW_SLACK_M - v_self * dt)
             unbraked = v_self <= np.sqrt(v_lead ** 2 + 2 * vehicles.decel * free)
-            within = rear < self.shared[ml, m]
+            within = rear < self.following.shared[ml, m]
             if within[-1] or not unbraked[within].all():
                 return False  # it would be braked, or they are not known to part in time
         return True
@@ -866,15 +849,8 @@ class AIMController(Controller):
         """For the CAVs in `rows`: the fastest speed [m/s] at which each can still stop behind a
         vehicle of another movement from its entrance lane that is ahead of it in the junction
         while their paths have not parted (`ahead`, as `_other_movement_ahead`; inf where there
-        is none). Both are taken to brake at the CAVs' deceleration; the command acts a step
-        late."""
-        allowed = np.full(len(snap), np.inf)
-        r, q, gap = ahead
-        if len(r):
-            decel, dt = self.scenario.vehicles.decel, self.scenario.step_length
-            free = np.maximum(0.0, gap - SHIELD_GAP_M - snap.speed[r] * dt)
-            np.minimum.at(allowed, r, np.sqrt(snap.speed[q] ** 2 + 2 * decel * free))
-        return allowed[rows]
+        is none); the command acts a step late."""
+        return self.following.allowed(snap, rows, ahead, SHIELD_GAP_M, self.scenario.step_length)
 
     def _expand(self, movements: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(position in `movements`, index into the flat zone arrays) for every zone on each

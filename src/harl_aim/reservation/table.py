@@ -51,9 +51,10 @@ it going now, and so claims only what it will use if it is let go; one that can 
 keeps the paper's end.
 
 `standing_hvs` (beyond the paper; docs/design.md, "A standing HV is in the way"): an HV that
-stands still is not committed (above), so the order may put a CAV before it; with 1, an HV
-standing with its body on a point's stretch (a left-turner waiting inside the junction) still
-holds that point before everyone, since it cannot get out of the way.
+stands still is not committed (above), so the order may put a CAV before it; with 1, a vehicle
+that can still stop before its line clashes with an HV standing with its body on a point's
+stretch (a left-turner waiting inside the junction) wherever it asks for that point, whatever
+the order, and does not go in while the HV stands there. One already committed keeps going.
 
 `hv_right_of_way` (beyond the paper; docs/design.md, "HVs keep their right of way"): HVs do not
 read the table, so the order cannot make one wait. With 1, a CAV that can still stop before its
@@ -127,10 +128,10 @@ class ReservationConfig:
     queues: int = param(0, "a vehicle is taken to reach each conflict point no earlier than "
                         "the vehicle ahead of it on its movement, which it cannot pass (1), or "
                         "as early as its own speed allows (0, the paper)", "", ge=0, le=1)
-    standing_hvs: int = param(0, "an HV standing with its body on a conflict point's stretch "
-                              "holds that point before every other vehicle, whatever the order "
-                              "(1), or by its place in the order alone (0, the paper)", "",
-                              ge=0, le=1)
+    standing_hvs: int = param(0, "a vehicle that can still stop before its line clashes with "
+                              "an HV standing with its body on a conflict point's stretch "
+                              "wherever it asks for that point, whatever the order (1), or by "
+                              "their places in the order alone (0, the paper)", "", ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -266,7 +267,7 @@ class ReservationBuilder:
         return _build(self.paths, cfg, movement, dist_to_stop, speed, length,
                       assigned_before, key, None if cfg.arrival == "speed" else self._reach,
                       yielding, go_now, self._go, give_way, self._turn_top,
-                      standing_hv if cfg.standing_hvs else None)
+                      (standing_hv, ~committed) if cfg.standing_hvs else None)
 
 
 @dataclass(frozen=True)
@@ -396,13 +397,14 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            yielding: np.ndarray | None = None, go_now: np.ndarray | None = None,
            go: _GoNow | None = None, give_way: _GiveWay | None = None,
            turn_top: np.ndarray | None = None,
-           standing: np.ndarray | None = None) -> ReservationTable:
+           standing: tuple[np.ndarray, np.ndarray] | None = None) -> ReservationTable:
     """`key` (N,): the sort key of the assignment order (`order_by`'s, and the committed
     order's groups and lanes); `yielding` (N,): vehicles booked at the paper's d/v whatever
     `reach` says; `go_now` (N,): vehicles booked by `go`'s profile; `give_way`: the CAVs that
     clash with the HVs they yield to whatever the order (`hv_right_of_way`); `turn_top` (M,):
     the turns' speed limits, which the paper's exits then use in place of a higher speed;
-    `standing` (N,): vehicles that hold the points their bodies stand on before everyone."""
+    `standing`: (N,) the vehicles that hold the points their bodies stand on, and (N,) those
+    that still clash with them there whatever the order (the ones that can still stop)."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -434,13 +436,16 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     n_cells = paths.n_points * horizon
     cell_rank = rank[cell_vehicle]
     occupant = np.full(n_cells, -1, dtype=np.int64)
+    barred = None
     if standing is not None:
+        stands, may_stop = standing
         # its body on the point's stretch now: front past where it begins, rear not past its end
-        on = standing[vehicle] & (d_in <= 0) & (d_out > 0)
+        on = stands[vehicle] & (d_in <= 0) & (d_out > 0)
         cell_on = _expand(*requests[:3], _intervals(arrive, leave, d_out, point, on, cfg)[3],
                           horizon)[1]
         occupant[cell[cell_on]] = cell_vehicle[cell_on]
-        cell_rank = np.where(cell_on, -1, cell_rank)  # before the first of the order
+        barred = (occupant[cell] >= 0) & (occupant[cell] != cell_vehicle) & \
+            may_stop[cell_vehicle]
     cav_gives = hv_given = counts_in = None
     if give_way is not None:
         # an HV standing at the front of its lane (within a length of its line, or past it)
@@ -469,13 +474,17 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     ahead, behind = first[cell] < cell_rank, last[cell] > cell_rank
     if give_way is not None:  # one that gives way holds nothing, so none is clashed by it
         ahead, behind = ahead | cav_gives, (behind & counts_in) | hv_given
+    if barred is not None:  # kept out by a standing vehicle, which they then clash
+        stood_on = np.zeros(n_cells, dtype=bool)
+        stood_on[cell[barred]] = True
+        ahead, behind = ahead | barred, behind | (stood_on[cell] & (occupant[cell] == cell_vehicle))
     clash = np.bincount(cell_vehicle, weights=ahead, minlength=n) > 0
     clashed = np.bincount(cell_vehicle, weights=behind, minlength=n) > 0
 
     by_rank = np.empty(n + 1, dtype=np.int64)
     by_rank[rank] = np.arange(n)
     by_rank[n] = -1
-    holder = np.where(occupant >= 0, occupant, by_rank[first]).reshape(paths.n_points, horizon)
+    holder = by_rank[first].reshape(paths.n_points, horizon)
     before = np.zeros(n, dtype=bool) if assigned_before is None else assigned_before
     status = np.where(~clash, ASSIGNED, np.where(before, HOLD, UNASSIGNED))
     return ReservationTable(holder >= 0, holder, rank, clash, clashed, status)

@@ -143,7 +143,8 @@ class Collector:
                                  stopping=cfg.stopping_inputs)
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
                                        observation=view, reservation=table,
-                                       decision_period=cfg.decision_period)
+                                       decision_period=cfg.decision_period,
+                                       follow_lanes=cfg.follow_lanes)
         self.scenario: Scenario | None = None
         self.episode = 0
         self.evaluating = False

@@ -141,6 +141,11 @@ class TrainConfig:
                               "whatever the order (1; docs/design.md, 'A standing HV is in the "
                               "way'), or by its place in the order alone (0, the paper)", "",
                               ge=0, le=1)
+    follow_lanes: int = param(0, "a CAV's speed is capped so that it can still stop behind a "
+                              "vehicle of another movement from its entrance lane while their "
+                              "paths have not parted (1; docs/design.md, 'Following into the "
+                              "junction'), or left to SUMO's car following (0, the paper)", "",
+                              ge=0, le=1)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "

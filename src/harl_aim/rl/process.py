@@ -49,6 +49,7 @@ from harl_aim.rl.observations import ObservationBuilder, ObservationConfig, Obse
 from harl_aim.rl.rewards import REWARD_SCHEMES, RewardScheme
 from harl_aim.scenario.build import Scenario
 from harl_aim.scenario.config import CONTROL_ZONE_M
+from harl_aim.sim.following import LaneFollowing
 from harl_aim.sim.snapshot import Snapshot
 
 TIME_EPS_S = 1e-9
@@ -62,6 +63,12 @@ braking does where that is less (HARL's lower agents brake at most 0.55 m/s per 
 2.75 m/s^2 at Table 3's 0.2 s, 1.1 at 0.5 s)."""
 ROLL_BRAKING_SHARE = 0.8
 ROLL_MARGIN_M = 1.0
+FOLLOW_GAP_M = 0.5
+"""[m] With `follow_lanes`, a CAV can still stop this far behind a vehicle of another movement
+from its lane in their shared stretch (the reservation core's gap, control/aim.py)."""
+FOLLOW_LATERAL_GAP_M = 0.5
+"""[m] Two paths closer than a vehicle's width plus this still share their stretch (the
+reservation core's default `lateral_gap`)."""
 
 
 @dataclass(frozen=True)
@@ -79,17 +86,24 @@ class DecisionConfig:
     decision_period: float = param(LOWER_DT, "time between two lower decisions (Table 1's "
                                    "0.5 s; Table 3's t_action is 0.2 s); the upper agents "
                                    f"decide every {N_RATIO} lower decisions", "s", gt=0, le=2)
+    follow_lanes: int = param(0, "a CAV's speed is capped so that it can still stop behind a "
+                              "vehicle of another movement from its entrance lane while their "
+                              "paths have not parted (1; docs/design.md, 'Following into the "
+                              "junction'), or left to SUMO's car following, which loses that "
+                              "vehicle past the line (0, the paper)", "", ge=0, le=1)
 
     def __post_init__(self) -> None:
         check_fields(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DecisionConfig:
-        # a policy file from before `hold_rule` was trained with the paper's rule, and one
-        # from before `decision_period` decided every 0.5 s
+        # a policy file from before `hold_rule` was trained with the paper's rule, one from
+        # before `decision_period` decided every 0.5 s, one from before `follow_lanes` left
+        # following to SUMO
         return cls(float(data["control_zone"]), ObservationConfig(**data["observation"]),
                    ReservationConfig(**data["reservation"]), int(data.get("hold_rule", 1)),
-                   float(data.get("decision_period", LOWER_DT)))
+                   float(data.get("decision_period", LOWER_DT)),
+                   int(data.get("follow_lanes", 0)))
 
     def held(self, status: np.ndarray) -> np.ndarray:
         """Which CAVs of a table's `status` keep their speed by the HOLD rule."""
@@ -155,6 +169,10 @@ class DecisionProcess(ABC):
         self._observer = ObservationBuilder(scenario, self.config.observation)
         self._tables = ReservationBuilder(scenario.conflicts, self.config.reservation,
                                           scenario.vehicles, scenario.net)
+        vehicles = scenario.vehicles
+        self._following = LaneFollowing(scenario.net, vehicles.width + FOLLOW_LATERAL_GAP_M,
+                                        vehicles.length, vehicles.decel) \
+            if self.config.follow_lanes else None
 
     # -- the state of one decision --------------------------------------------------------------
     def begin(self, snap: Snapshot) -> None:
@@ -222,6 +240,16 @@ class DecisionProcess(ABC):
                                  & (self.snap.speed < self.rewards.wait_speed))
         self._waited[slow] += self.period
         return np.where(slow, self.rewards.waiting(self._waited), 0.0)
+
+    def _followed(self, rows: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+        """The target speeds of the CAVs in snapshot `rows`, capped by `follow_lanes`: each
+        can still stop FOLLOW_GAP_M behind a vehicle of another movement from its lane while
+        their paths have not parted, a decision period after the speed is set."""
+        if self._following is None:
+            return speeds
+        ahead = self._following.ahead(self.snap, FOLLOW_GAP_M)
+        return np.minimum(speeds, self._following.allowed(self.snap, rows, ahead, FOLLOW_GAP_M,
+                                                          self.period))
 
     def _per_vehicle(self, row_values: np.ndarray, fill: Any = False) -> np.ndarray:
         """A per-snapshot-row array spread over vehicle indices."""
@@ -446,7 +474,7 @@ class HierarchicalProcess(DecisionProcess):
                                self.config.held(self.table.status[pick]), self.scenario.vehicles,
                                self.period)
             vehicles.append(k)
-            speeds.append(snap.speed[pick] + a)
+            speeds.append(self._followed(pick, snap.speed[pick] + a))
             self._acted[agent] = k
         return np.concatenate(vehicles), np.concatenate(speeds)
 
@@ -526,7 +554,7 @@ class SingleLevelProcess(DecisionProcess):
         a = np.where(self.config.held(self.table.status[rows]), 0.0, a)
         speed = np.clip(snap.speed[rows] + a, 0.0, self.scenario.vehicles.max_speed)
         self._acted = snap.index[rows]
-        return self._acted, speed
+        return self._acted, self._followed(rows, speed)
 
     def _outcomes(self, collided: set[int]) -> dict[int, Outcome]:
         inside = self._per_vehicle(np.isin(self.zone, (AREA, JUNCTION)) & ~self.snap.is_hv)
