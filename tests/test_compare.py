@@ -253,6 +253,23 @@ def test_a_complete_run_is_known_by_its_policy_digest_not_its_path(tmp_path):
     assert reusable(tmp_path, {**config, "run": {"method": "harl", "seed": 2}}) is None
 
 
+def test_a_learned_run_recorded_before_follow_lanes_is_reused_without_it_only(tmp_path):
+    """A record of a learned run from before `DecisionConfig.follow_lanes` left following to
+    SUMO: the same run as one with it off, not as one with it on."""
+    from harl_aim.evaluate import reusable
+
+    old = {"run": {"method": "harl", "seed": 1}, "demand": "poisson",
+           "controller": {"decision": {"hold_rule": 0, "decision_period": 0.2}}}
+    kept = _kept_run(tmp_path, old)
+
+    def at(follow_lanes):
+        return {**old, "controller": {"decision": {**old["controller"]["decision"],
+                                                   "follow_lanes": follow_lanes}}}
+
+    assert reusable(tmp_path, at(0)) == kept
+    assert reusable(tmp_path, at(1)) is None
+
+
 @pytest.mark.parametrize("part, added, other", [
     ("reservation", ("clearance", "order", "hv_right_of_way", "hv_gap", "turn_speeds",
                      "queues", "order_by", "standing_hvs"),

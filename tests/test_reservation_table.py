@@ -321,10 +321,10 @@ def test_a_standing_hv_keeps_out_of_its_point_every_vehicle_that_can_still_stop(
     """The HV turns left and stands 5 m inside the junction, its body (0 to 5 m) on a point
     4.5 m along its path; its last point is 15 m along. A CAV 1 m before its line at 2 m/s (it
     can still stop) needs the first point 3 m past its line: 4 m from its last point against
-    the HV's 10 m, so the order ranks it first and the paper's table lets it go, into the HV. With `standing_hvs` it clashes (the HV is clashed)
-    and the order stays. A CAV 2 m past its line can no longer stop: it keeps going. Once the
-    HV moves it is committed and first anyway, and one standing short of the point (its
-    front 0.5 m before it) bars nothing."""
+    the HV's 10 m, so the order ranks it first and the paper's table lets it go, into the HV.
+    With `standing_hvs` it clashes (the HV is clashed) and the order stays. A CAV 2 m past its
+    line can no longer stop: it keeps going. Once the HV moves it is committed and first
+    anyway, and one standing short of the point (its front 0.5 m before it) bars nothing."""
     points = ConflictPoints(np.zeros((2, 2)), np.array([[0, 1], [1, 2]]),
                             np.array([CROSSING, CROSSING]),
                             np.array([[3.0, np.nan], [4.5, 15.0], [np.nan, 6.0]]))

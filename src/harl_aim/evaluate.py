@@ -22,6 +22,7 @@ from harl_aim.metrics.recorder import DEADLOCK_AFTER_S
 from harl_aim.metrics.trace import Trace
 from harl_aim.reservation.table import ReservationConfig as TableConfig
 from harl_aim.rl.observations import ObservationConfig
+from harl_aim.rl.process import DecisionConfig
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
 from harl_aim.scenario.config import VehicleSpec
 from harl_aim.scenario.demand import read_demand_file
@@ -195,14 +196,17 @@ def _same_run(config: dict) -> dict:
 
 def _with_settings_added_since(stored: dict) -> dict:
     """A record from before a setting existed, read with the value that setting has when a run
-    leaves it out: arrivals were Poisson before demand files, and a learned method's expected
-    table and observations had each setting added since at its default (the behaviour from
-    before it: no clearance, the paper's order, the paper's in-conflict flag), as policy files
-    without one mean."""
+    leaves it out: arrivals were Poisson before demand files, and a learned method's decisions,
+    expected table and observations had each setting added since at its default (the
+    behaviour from before it: following left to SUMO, no clearance, the paper's order, the
+    paper's in-conflict flag), as policy files without one mean."""
     stored = {"demand": "poisson", **stored}
     decision = stored.get("controller", {}).get("decision")
     if isinstance(decision, dict):
-        decision = dict(decision)
+        # the top-level settings at theirs (`follow_lanes`), then each part's at its own
+        top = DecisionConfig()
+        decision = {**{f.name: getattr(top, f.name) for f in dataclasses.fields(top)
+                       if f.name not in ("reservation", "observation")}, **decision}
         for part, defaults in (("reservation", TableConfig()),
                                ("observation", ObservationConfig())):
             if isinstance(decision.get(part), dict):
@@ -216,7 +220,8 @@ def reusable(out: Path, config: dict, traced: bool = False) -> Summary | None:
     (`run_config`'s record; and traced, if `traced`), else None."""
     try:
         stored = _with_settings_added_since(json.loads((out / "config.json").read_text()))
-        if _same_run(stored) != _same_run(json.loads(json.dumps(config))):
+        given = _with_settings_added_since(json.loads(json.dumps(config)))
+        if _same_run(stored) != _same_run(given):
             return None
         metrics = json.loads((out / "metrics.json").read_text())
         if not all((out / name).is_file() for name in RESULT_FILES) or \

@@ -435,10 +435,10 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     cell, cell_vehicle = _expand(*requests, horizon)
     n_cells = paths.n_points * horizon
     cell_rank = rank[cell_vehicle]
-    occupant = np.full(n_cells, -1, dtype=np.int64)
     barred = None
     if standing is not None:
         stands, may_stop = standing
+        occupant = np.full(n_cells, -1, dtype=np.int64)
         # its body on the point's stretch now: front past where it begins, rear not past its end
         on = stands[vehicle] & (d_in <= 0) & (d_out > 0)
         cell_on = _expand(*requests[:3], _intervals(arrive, leave, d_out, point, on, cfg)[3],
