@@ -244,3 +244,35 @@ def test_table_3s_decision_period_decides_every_0_2_s_within_its_speed_changes(t
         rollout.close()
     with pytest.raises(UsageError, match=r"every 0\.25 s, which needs a SUMO step"):
         HierarchicalProcess(sc, DecisionConfig(decision_period=0.25))
+
+
+def test_the_line_guard_holds_a_clashing_cav_to_the_speed_it_can_stop_at_its_line(tmp_path):
+    """With `line_guard`, every agent asking for its strongest acceleration, a CAV that the
+    table says clashes before its line is commanded no faster than the `roll` rule's speed
+    (it can still stop 1 m before its line, a period on); CAVs that do not clash go faster
+    than that."""
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=90.0,
+                        seed=4)
+    core = HierarchicalProcess(sc, DecisionConfig(line_guard=1), end_time=80.0)
+    rollout = Rollout(core, start=20.0)
+    rollout.reset()
+    guarded = passed = 0
+    try:
+        while not rollout.done:
+            for _ in range(2):  # the upper level, then the lower one
+                command = core.take({a: np.full(len(b.vehicles), AGENTS[a].high)
+                                     for a, b in core.batches().items()})
+            vehicles, speeds = command
+            rows = np.concatenate([core.rows[core.zone[core.rows] == zone]
+                                   for zone in (AREA, JUNCTION)])
+            assert list(vehicles) == list(core.snap.index[rows])
+            roll = core._stopping(rows)[1]
+            before = core.snap.dist_to_stop[rows] > 0
+            held = core.table.clash[rows] & before
+            assert np.all(speeds[held] <= roll[held] + 1e-9)
+            guarded += int(np.sum(held & (roll < core.snap.speed[rows])))
+            passed += int(np.sum(~held & before & (speeds > roll + 1e-6)))
+            rollout.step(vehicles, speeds)
+        assert guarded and passed, "the guard held some CAVs and let others go"
+    finally:
+        rollout.close()

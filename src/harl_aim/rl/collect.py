@@ -144,7 +144,8 @@ class Collector:
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,
                                        observation=view, reservation=table,
                                        decision_period=cfg.decision_period,
-                                       follow_lanes=cfg.follow_lanes)
+                                       follow_lanes=cfg.follow_lanes,
+                                       line_guard=cfg.line_guard)
         self.scenario: Scenario | None = None
         self.episode = 0
         self.evaluating = False

@@ -146,6 +146,10 @@ class TrainConfig:
                               "paths have not parted (1; docs/design.md, 'Following into the "
                               "junction'), or left to SUMO's car following (0, the paper)", "",
                               ge=0, le=1)
+    line_guard: int = param(0, "a CAV that the table says clashes is held, before its line, to "
+                            "the highest speed from which it can still stop there (1; "
+                            "docs/design.md, 'A guard at the line'), or takes its agents' "
+                            "action (0, the paper)", "", ge=0, le=1)
     observation: str = param("flat", "the agents' view: flat (the paper's, per connection of "
                              "the junction it was trained on) or local (the ego and its nearest "
                              "vehicles: one policy for any junction; docs/design.md, "

@@ -91,6 +91,10 @@ class DecisionConfig:
                               "paths have not parted (1; docs/design.md, 'Following into the "
                               "junction'), or left to SUMO's car following, which loses that "
                               "vehicle past the line (0, the paper)", "", ge=0, le=1)
+    line_guard: int = param(0, "a CAV that the table says clashes is held, before its line, to "
+                            "the highest speed from which it can still stop there (the roll "
+                            "rule's; 1; docs/design.md, 'A guard at the line'), or takes its "
+                            "agents' action (0, the paper)", "", ge=0, le=1)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -99,11 +103,11 @@ class DecisionConfig:
     def from_dict(cls, data: dict[str, Any]) -> DecisionConfig:
         # a policy file from before `hold_rule` was trained with the paper's rule, one from
         # before `decision_period` decided every 0.5 s, one from before `follow_lanes` left
-        # following to SUMO
+        # following to SUMO, one from before `line_guard` had none
         return cls(float(data["control_zone"]), ObservationConfig(**data["observation"]),
                    ReservationConfig(**data["reservation"]), int(data.get("hold_rule", 1)),
                    float(data.get("decision_period", LOWER_DT)),
-                   int(data.get("follow_lanes", 0)))
+                   int(data.get("follow_lanes", 0)), int(data.get("line_guard", 0)))
 
     def held(self, status: np.ndarray) -> np.ndarray:
         """Which CAVs of a table's `status` keep their speed by the HOLD rule."""
@@ -241,15 +245,19 @@ class DecisionProcess(ABC):
         self._waited[slow] += self.period
         return np.where(slow, self.rewards.waiting(self._waited), 0.0)
 
-    def _followed(self, rows: np.ndarray, speeds: np.ndarray) -> np.ndarray:
-        """The target speeds of the CAVs in snapshot `rows`, capped by `follow_lanes`: each
-        can still stop FOLLOW_GAP_M behind a vehicle of another movement from its lane while
-        their paths have not parted, a decision period after the speed is set."""
-        if self._following is None:
-            return speeds
-        ahead = self._following.ahead(self.snap, FOLLOW_GAP_M)
-        return np.minimum(speeds, self._following.allowed(self.snap, rows, ahead, FOLLOW_GAP_M,
-                                                          self.period))
+    def _capped(self, rows: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+        """The target speeds of the CAVs in snapshot `rows`, capped by `follow_lanes` (each can
+        still stop FOLLOW_GAP_M behind a vehicle of another movement from its lane while their
+        paths have not parted, a decision period after the speed is set) and by `line_guard`
+        (one that clashes before its line, to the `roll` rule's speed there)."""
+        if self._following is not None:
+            ahead = self._following.ahead(self.snap, FOLLOW_GAP_M)
+            speeds = np.minimum(speeds, self._following.allowed(self.snap, rows, ahead,
+                                                                FOLLOW_GAP_M, self.period))
+        if self.config.line_guard:
+            guarded = self.table.clash[rows] & (self.snap.dist_to_stop[rows] > 0)
+            speeds = np.where(guarded, np.minimum(speeds, self._stopping(rows)[1]), speeds)
+        return speeds
 
     def _per_vehicle(self, row_values: np.ndarray, fill: Any = False) -> np.ndarray:
         """A per-snapshot-row array spread over vehicle indices."""
@@ -474,7 +482,7 @@ class HierarchicalProcess(DecisionProcess):
                                self.config.held(self.table.status[pick]), self.scenario.vehicles,
                                self.period)
             vehicles.append(k)
-            speeds.append(self._followed(pick, snap.speed[pick] + a))
+            speeds.append(self._capped(pick, snap.speed[pick] + a))
             self._acted[agent] = k
         return np.concatenate(vehicles), np.concatenate(speeds)
 
@@ -554,7 +562,7 @@ class SingleLevelProcess(DecisionProcess):
         a = np.where(self.config.held(self.table.status[rows]), 0.0, a)
         speed = np.clip(snap.speed[rows] + a, 0.0, self.scenario.vehicles.max_speed)
         self._acted = snap.index[rows]
-        return self._acted, self._followed(rows, speed)
+        return self._acted, self._capped(rows, speed)
 
     def _outcomes(self, collided: set[int]) -> dict[int, Outcome]:
         inside = self._per_vehicle(np.isin(self.zone, (AREA, JUNCTION)) & ~self.snap.is_hv)
