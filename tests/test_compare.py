@@ -280,9 +280,9 @@ def test_a_learned_run_recorded_before_follow_lanes_is_reused_without_it_only(tm
 def test_a_run_recorded_before_a_setting_is_reused_at_its_default_only(tmp_path, part, added,
                                                                         other):
     """A record without a table setting (the clearance, the order, HVs' right of way, its gap,
-    the turn speeds) or an observation setting
-    (ego_conflict) was made at its default (no clearance, the paper's order and in-conflict
-    flag): it is the same run as one at the defaults, and not one at another value."""
+    the turn speeds, and the others added since) or an observation setting (ego_conflict) was
+    made at its default (no clearance, the paper's order and in-conflict flag, ...): it is the
+    same run as one at the defaults, and not one at another value."""
     import dataclasses
 
     from harl_aim.evaluate import reusable

@@ -32,7 +32,7 @@ def lanes(tmp_path_factory):
 
 
 def test_a_follower_stops_behind_a_vehicle_of_its_lane_until_their_paths_part(lanes):
-    """A straight HV stands with its front 6 m past the line, its rear 1 m in; a left-turner
+    """A straight vehicle stands with its front 6 m past the line, its rear 1 m in; a left-turner
     of its lane 2 m before the line follows it (its rear 3 m ahead) and may go no faster
     than it can stop 0.5 m behind it, a period late; once the rear has left their shared
     stretch, or for a vehicle of another lane, nothing holds it."""

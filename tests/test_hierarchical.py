@@ -276,3 +276,43 @@ def test_the_line_guard_holds_a_clashing_cav_to_the_speed_it_can_stop_at_its_lin
         assert guarded and passed, "the guard held some CAVs and let others go"
     finally:
         rollout.close()
+
+
+@pytest.mark.parametrize("follow_lanes", [1, 0])
+def test_follow_lanes_caps_a_cav_behind_a_vehicle_of_another_movement_from_its_lane(
+        tmp_path, follow_lanes):
+    """With `follow_lanes`, every agent asking for its strongest acceleration, each CAV is
+    commanded no faster than it can still stop `FOLLOW_GAP_M` behind a vehicle of another
+    movement from its lane, a period on (sim/following.py), which holds some below the speed
+    they asked for; without it nothing holds them, and some go faster than that."""
+    from harl_aim.rl.process import FOLLOW_GAP_M, FOLLOW_LATERAL_GAP_M
+    from harl_aim.sim.following import LaneFollowing
+
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=90.0,
+                        seed=4)
+    vs = sc.vehicles
+    follow = LaneFollowing(sc.net, vs.width + FOLLOW_LATERAL_GAP_M, vs.length, vs.decel)
+    core = HierarchicalProcess(sc, DecisionConfig(follow_lanes=follow_lanes), end_time=80.0)
+    rollout = Rollout(core, start=20.0)
+    rollout.reset()
+    held = over = 0
+    try:
+        while not rollout.done:
+            for _ in range(2):  # the upper level, then the lower one
+                command = core.take({a: np.full(len(b.vehicles), AGENTS[a].high)
+                                     for a, b in core.batches().items()})
+            vehicles, speeds = command
+            rows = np.concatenate([core.rows[core.zone[core.rows] == zone]
+                                   for zone in (AREA, JUNCTION)])
+            cap = follow.allowed(core.snap, rows, follow.ahead(core.snap, FOLLOW_GAP_M),
+                                 FOLLOW_GAP_M, core.period)
+            asked = np.minimum(core.snap.speed[rows] + vs.accel * core.period, vs.max_speed)
+            held += int(np.sum(cap < asked - 1e-6))
+            over += int(np.sum(speeds > cap + 1e-6))
+            rollout.step(vehicles, speeds)
+    finally:
+        rollout.close()
+    if follow_lanes:
+        assert over == 0 and held, "the cap held some CAVs and none went faster than it"
+    else:
+        assert over, "without the cap some CAVs went faster than it"

@@ -324,7 +324,7 @@ def test_a_standing_hv_keeps_out_of_its_point_every_vehicle_that_can_still_stop(
     the HV's 10 m, so the order ranks it first and the paper's table lets it go, into the HV.
     With `standing_hvs` it clashes (the HV is clashed) and the order stays. A CAV 2 m past its
     line can no longer stop: it keeps going. Once the HV moves it is committed and first
-    anyway, and one standing short of the point (its front 0.5 m before it) bars nothing."""
+    anyway, and one standing short of the point (its front 0.1 m before it) bars nothing."""
     points = ConflictPoints(np.zeros((2, 2)), np.array([[0, 1], [1, 2]]),
                             np.array([CROSSING, CROSSING]),
                             np.array([[3.0, np.nan], [4.5, 15.0], [np.nan, 6.0]]))
@@ -342,7 +342,7 @@ def test_a_standing_hv_keeps_out_of_its_point_every_vehicle_that_can_still_stop(
     assert (on.holder[0] >= 0).all()  # the HV's claim covers the whole horizon
     assert not table(1, dist=np.array([-2.0, -5.0])).clash[0]
     assert list(table(1, speed=moving).rank) == [1, 0] and table(1, speed=moving).clash[0]
-    assert not table(1, dist=np.array([1.0, -4.0])).clash[0]
+    assert not table(1, dist=np.array([1.0, -4.4])).clash[0]
     with pytest.raises(ValueError, match="HVs"):
         ReservationBuilder(points, ReservationConfig(standing_hvs=1)).build(movement, before,
                                                                             np.zeros(2), 5.0)
@@ -474,3 +474,58 @@ def test_to_next_point_is_the_distance_to_the_first_point_not_yet_reached():
     ahead = ReservationBuilder(points, CFG).to_next_point(np.array([0, 0, 1]),
                                                           np.array([2.0, -6.0, -10.0]))
     assert list(ahead) == [7.0, 3.0, np.inf]
+
+
+def test_an_hv_that_can_still_stop_holds_nothing_against_a_vehicle_it_yields_to():
+    """B, an HV 8 m before its line at 2 m/s (it can still stop: 0.8 m at 2.5 m/s^2), asks
+    for the point 5 m past its line over slots 65-90. A, a CAV 75 m out at 12 m/s whose
+    movement B yields to, asks for slots 66-70; C, a CAV of a movement that yields to B's,
+    10 m out at 2 m/s, for slots 75-99. Ordered by distance B is first, and A and C clash
+    with it, though SUMO will hold B for A. With `hvs_give_way` A is clear and C still clashes.
+    B counts against A again where it can no longer stop (here: at a braking of 0.1 m/s^2),
+    and where its movement does not yield to A's."""
+    points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
+                            np.full((3, 1), 5.0))
+    net = right_of_way_net([[False, False, False], [True, False, False],
+                            [False, True, False]])
+    movement, is_hv = np.array([0, 1, 2]), np.array([False, True, False])
+    dist, speed = np.array([75.0, 8.0, 10.0]), np.array([12.0, 2.0, 2.0])
+
+    def table(give_way: int, net=net, **kw):
+        cfg = ReservationConfig(hvs_give_way=give_way, **kw)
+        return ReservationBuilder(points, cfg, None, net).build(movement, dist, speed, 5.0,
+                                                                is_hv=is_hv)
+
+    assert list(table(0).rank) == [2, 0, 1] and list(table(0).clash) == [True, False, True]
+    assert list(table(1).clash) == [False, False, True]
+    assert list(table(1, commit_decel=0.1).clash) == [True, False, True]
+    no_yield = right_of_way_net([[False, False, False], [False, False, False],
+                                 [False, True, False]])
+    assert list(table(1, net=no_yield).clash) == [True, False, True]
+    with pytest.raises(ValueError, match="right of way"):
+        ReservationBuilder(points, ReservationConfig(hvs_give_way=1))
+
+
+def test_front_hvs_have_a_cav_that_can_still_stop_give_way_to_an_hv_standing_at_its_line():
+    """B, an HV standing 1 m before its line, yields to A, a CAV 25 m out at 10 m/s (it can
+    still stop: 20 m at 2.5 m/s^2). SUMO holds B until A has passed, and B holds A up nowhere
+    under `hv_right_of_way` alone. With `front_hvs` A gives way to B from B's earliest arrival
+    on (A clashes and holds nothing, B is clear), so that B gets its gap. B standing 10 m out
+    is not at the front of its lane, and A 15 m out can no longer stop: neither gives way."""
+    from harl_aim.scenario.config import VehicleSpec
+    movement, is_hv = np.array([0, 1]), np.array([False, True])
+    b_yields = right_of_way_net([[False, False], [True, False]])
+
+    def clash(front: int, dist=(25.0, 1.0)) -> list[bool]:
+        cfg = ReservationConfig(arrival="window-yielding-hvs", hv_right_of_way=1,
+                                front_hvs=front)
+        t = ReservationBuilder(one_point(2), cfg, VehicleSpec(), b_yields).build(
+            movement, np.array(dist), np.array([10.0, 0.0]), 5.0, is_hv=is_hv)
+        return [bool(c) for c in t.clash]
+
+    assert clash(0) == [False, False]
+    assert clash(1) == [True, False]
+    assert clash(1, dist=(25.0, 10.0)) == [False, False]
+    assert clash(1, dist=(15.0, 1.0)) == [False, False]
+    with pytest.raises(ValueError, match="front_hvs needs hv_right_of_way"):
+        ReservationBuilder(one_point(2), ReservationConfig(front_hvs=1), None, b_yields)

@@ -132,6 +132,15 @@ class ReservationConfig:
                               "an HV standing with its body on a conflict point's stretch "
                               "wherever it asks for that point, whatever the order (1), or by "
                               "their places in the order alone (0, the paper)", "", ge=0, le=1)
+    hvs_give_way: int = param(0, "an HV holds none of its slots on a point it can still stop "
+                              "before (at commit_decel) against a vehicle whose movement has "
+                              "the right of way over its own, whatever the order, as SUMO "
+                              "holds it for that vehicle (1), or by its place in the order (0, "
+                              "the paper)", "", ge=0, le=1)
+    front_hvs: int = param(0, "with hv_right_of_way: a CAV that can still stop also gives way "
+                           "to an HV standing at the front of its lane, whichever movement has "
+                           "the right of way (1), or only to the HVs with it (0)", "",
+                           ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -214,9 +223,12 @@ class ReservationBuilder:
         self._go = None if self.cfg.claim != "go-now" else _GoNow(
             vehicles.accel, vehicles.max_speed, self.cfg.go_accel,
             np.minimum(vehicles.max_speed, net.junction_speeds))
-        if self.cfg.hv_right_of_way and net is None:
-            raise ValueError("hv_right_of_way needs the net: its right of way")
-        self._yields = net.yields if self.cfg.hv_right_of_way else None
+        if (self.cfg.hv_right_of_way or self.cfg.hvs_give_way) and net is None:
+            raise ValueError("hv_right_of_way and hvs_give_way need the net: its right of way")
+        if self.cfg.front_hvs and not self.cfg.hv_right_of_way:
+            raise ValueError("front_hvs needs hv_right_of_way")
+        self._yields = net.yields if self.cfg.hv_right_of_way or self.cfg.hvs_give_way \
+            else None
         self._lane = None  # per movement: an index of the lane it starts from
         if self.cfg.order == "committed":
             self._lane = np.unique([m.from_lane for m in net.movements], return_inverse=True)[1]
@@ -237,12 +249,15 @@ class ReservationBuilder:
               is_hv: np.ndarray | None = None) -> ReservationTable:
         """M, Lc and the statuses for the vehicles of one snapshot; `assigned_before` (N,)
         says which vehicles were assigned at the previous step, `is_hv` (N,) which are HVs
-        (needed by `window-yielding-hvs` arrivals and `go-now` claims)."""
+        (needed by every setting that treats HVs apart: `window-yielding-hvs` arrivals,
+        `go-now` claims, `hv_right_of_way`, `standing_hvs`, `hvs_give_way`)."""
         cfg, speed = self.cfg, np.asarray(speed, dtype=float)
-        if is_hv is None and (cfg.arrival == "window-yielding-hvs" or cfg.claim == "go-now"
-                              or cfg.hv_right_of_way or cfg.standing_hvs):
-            raise ValueError(f"{cfg.arrival} arrivals, {cfg.claim} claims, HVs' right of way "
-                             "and standing HVs need to know which vehicles are HVs")
+        needs = {f"{cfg.arrival} arrivals": cfg.arrival == "window-yielding-hvs",
+                 "go-now claims": cfg.claim == "go-now", "hv_right_of_way": cfg.hv_right_of_way,
+                 "standing_hvs": cfg.standing_hvs, "hvs_give_way": cfg.hvs_give_way}
+        if is_hv is None and any(needs.values()):
+            raise ValueError(f"{', '.join(k for k, on in needs.items() if on)} need to know "
+                             "which vehicles are HVs")
         yielding = go_now = None
         standing_hv = np.zeros(len(speed), bool) if is_hv is None else \
             np.asarray(is_hv, bool) & (speed < cfg.stopped_speed)
@@ -255,10 +270,12 @@ class ReservationBuilder:
         if cfg.claim == "go-now":
             go_now = ~np.asarray(is_hv, bool) & ~committed
         give_way = None
-        if self._yields is not None:
+        if cfg.hv_right_of_way:
+            # standing at the front of its lane: within a length of its line, or past it
+            front = standing_hv & (dist_to_stop <= length) if cfg.front_hvs else None
             give_way = _GiveWay(self._yields, np.asarray(is_hv, bool),
                                 ~np.asarray(is_hv, bool) & ~committed,
-                                round(cfg.hv_gap / cfg.slot_length), cfg.horizon)
+                                round(cfg.hv_gap / cfg.slot_length), cfg.horizon, front)
         key = dist_to_stop + self.paths.last[movement]  # the paper's: to the last point
         if cfg.order_by == "time":
             key = earliest_arrival(key, speed, *self._reach)
@@ -267,7 +284,8 @@ class ReservationBuilder:
         return _build(self.paths, cfg, movement, dist_to_stop, speed, length,
                       assigned_before, key, None if cfg.arrival == "speed" else self._reach,
                       yielding, go_now, self._go, give_way, self._turn_top,
-                      (standing_hv, ~committed) if cfg.standing_hvs else None)
+                      (standing_hv, ~committed) if cfg.standing_hvs else None,
+                      (np.asarray(is_hv, bool), self._yields) if cfg.hvs_give_way else None)
 
 
 @dataclass(frozen=True)
@@ -281,6 +299,8 @@ class _GiveWay:
     gap: int
     """[slots] an HV's requests are widened by this many slots on each side"""
     horizon: int
+    front: np.ndarray | None = None
+    """(N,) HVs that every CAV that can still stop gives way to, whatever the right of way"""
 
     def clashes(self, cell: np.ndarray, vehicle: np.ndarray, movement: np.ndarray,
                 n_cells: int, hv_intervals: list[_Intervals]) -> tuple[np.ndarray, np.ndarray]:
@@ -289,20 +309,24 @@ class _GiveWay:
         intervals (their own, and any they make of the CAVs only), widened here by the gap."""
         m = movement[vehicle]
         hv, cav = self.hvs[vehicle], self.cavs[vehicle]
-        asked = np.zeros((n_cells, self.yields.shape[0]), dtype=bool)  # (cell, movement)
+        n_movements = self.yields.shape[0]
+        # column n_movements stands for the HVs of `front`, to which every movement yields
+        yields = np.column_stack([self.yields, np.ones(n_movements, dtype=bool)])
+        column = movement if self.front is None else np.where(self.front, n_movements, movement)
+        asked = np.zeros((n_cells, n_movements + 1), dtype=bool)  # (cell, column)
         for point, start, end, who in hv_intervals:
             # a slot is asked for when one within `gap` slots of it is: each interval, as it
             # lies within the horizon, widened by the gap on both sides
             wide_cell, wide_who = _expand(point, np.maximum(start - self.gap, 0),
                                           np.minimum(end + self.gap, self.horizon - 1), who,
                                           self.horizon)
-            asked[wide_cell, movement[wide_who]] = True
+            asked[wide_cell, column[wide_who]] = True
         cav_gives = np.zeros(len(cell), dtype=bool)
-        cav_gives[cav] = (asked[cell[cav]] & self.yields[m[cav]]).any(axis=1)
-        giving = np.zeros_like(asked)
+        cav_gives[cav] = (asked[cell[cav]] & yields[m[cav]]).any(axis=1)
+        giving = np.zeros((n_cells, n_movements), dtype=bool)
         giving[cell[cav_gives], m[cav_gives]] = True
         hv_given = np.zeros(len(cell), dtype=bool)
-        hv_given[hv] = (giving[cell[hv]] & self.yields[:, m[hv]].T).any(axis=1)
+        hv_given[hv] = (giving[cell[hv]] & yields[:, column[vehicle[hv]]].T).any(axis=1)
         return cav_gives, hv_given
 
 
@@ -374,6 +398,27 @@ def _behind_leaders(arrive: np.ndarray, vehicle: np.ndarray, flat: np.ndarray,
     return out
 
 
+def _first_not_giving(cell: np.ndarray, vehicle: np.ndarray, rank: np.ndarray,
+                      movement: np.ndarray, n_cells: int, n: int, counted: np.ndarray,
+                      gives: np.ndarray, yields: np.ndarray) -> np.ndarray:
+    """Per (cell, vehicle) request, the first rank among the `counted` requests on its cell,
+    leaving out those of `gives` (per request) whose vehicle's movement yields to the asker's
+    by the net's (M, M) right of way `yields`."""
+    giver = counted & gives
+    first = np.full(n_cells, n, dtype=np.int64)
+    rest = counted & ~giver
+    np.minimum.at(first, cell[rest], rank[rest])
+    out = first[cell]
+    if giver.any():
+        # a giver's rank counts on its cell for every movement it does not yield to
+        g = np.flatnonzero(giver)
+        which, to = np.nonzero(~yields[movement[vehicle[g]]])
+        by_movement = np.full((n_cells, yields.shape[0]), n, dtype=np.int64)
+        np.minimum.at(by_movement, (cell[g[which]], to), rank[g[which]])
+        out = np.minimum(out, by_movement[cell, movement[vehicle]])
+    return out
+
+
 def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float,
                      max_speed: float | np.ndarray) -> np.ndarray:
     """[s] The earliest time a vehicle at speed `v` can cover `d` metres, accelerating at
@@ -397,14 +442,18 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            yielding: np.ndarray | None = None, go_now: np.ndarray | None = None,
            go: _GoNow | None = None, give_way: _GiveWay | None = None,
            turn_top: np.ndarray | None = None,
-           standing: tuple[np.ndarray, np.ndarray] | None = None) -> ReservationTable:
+           standing: tuple[np.ndarray, np.ndarray] | None = None,
+           gives_way: tuple[np.ndarray, np.ndarray] | None = None) -> ReservationTable:
     """`key` (N,): the sort key of the assignment order (`order_by`'s, and the committed
     order's groups and lanes); `yielding` (N,): vehicles booked at the paper's d/v whatever
     `reach` says; `go_now` (N,): vehicles booked by `go`'s profile; `give_way`: the CAVs that
     clash with the HVs they yield to whatever the order (`hv_right_of_way`); `turn_top` (M,):
     the turns' speed limits, which the paper's exits then use in place of a higher speed;
     `standing`: (N,) the vehicles that hold the points their bodies stand on, and (N,) those
-    that still clash with them there whatever the order (the ones that can still stop)."""
+    that still clash with them there whatever the order (the ones that can still stop);
+    `gives_way`: (N,) the vehicles (HVs) whose requests at the points they can still stop
+    before (at `commit_decel`) hold nothing against a vehicle whose movement they yield to,
+    and the net's (M, M) right of way (`hvs_give_way`)."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -471,7 +520,18 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     np.maximum.at(last, cell[held], cell_rank[held])
     # clash: someone assigned earlier holds one of my cells; clashed: someone assigned later
     # asks for one of them (Algorithm 1 writes every request into M, clashing or not)
-    ahead, behind = first[cell] < cell_rank, last[cell] > cell_rank
+    before_me = first[cell]
+    if gives_way is not None:
+        # SUMO stops such an HV for its foe: short of a point it can still stop before, it waits
+        counted = np.zeros(len(cell), dtype=bool)
+        counted[held] = True
+        hvs, yields = gives_way
+        can_stop = hvs[vehicle] & (d_in > speed[vehicle] ** 2 / (2 * cfg.commit_decel))
+        gives = _expand(*requests[:3], _intervals(arrive, leave, d_out, point, can_stop,
+                                                  cfg)[3], horizon)[1]
+        before_me = _first_not_giving(cell, cell_vehicle, cell_rank, movement, n_cells, n,
+                                      counted, gives, yields)
+    ahead, behind = before_me < cell_rank, last[cell] > cell_rank
     if give_way is not None:  # one that gives way holds nothing, so none is clashed by it
         ahead, behind = ahead | cav_gives, (behind & counts_in) | hv_given
     if barred is not None:  # kept out by a standing vehicle, which they then clash
