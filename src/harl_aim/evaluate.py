@@ -20,8 +20,6 @@ from harl_aim.metrics.aggregate import summary_dict, vehicles_csv
 from harl_aim.metrics.collisions import collision_rows, collisions_csv
 from harl_aim.metrics.recorder import DEADLOCK_AFTER_S
 from harl_aim.metrics.trace import Trace
-from harl_aim.reservation.table import ReservationConfig as TableConfig
-from harl_aim.rl.observations import ObservationConfig
 from harl_aim.rl.process import DecisionConfig
 from harl_aim.scenario import WINDOW_START_M, Scenario, ScenarioConfig, build_scenario
 from harl_aim.scenario.config import VehicleSpec
@@ -194,25 +192,22 @@ def _same_run(config: dict) -> dict:
     return {**config, "policy": {k: v for k, v in config["policy"].items() if k != "path"}}
 
 
-def _with_settings_added_since(stored: dict) -> dict:
-    """A record from before a setting existed, read with the value that setting has when a run
+def _with_settings_added_since(record: dict) -> dict:
+    """A run's record read with the value each setting added since it was made has when a run
     leaves it out: arrivals were Poisson before demand files, and a learned method's decisions,
     expected table and observations had each setting added since at its default (the
     behaviour from before it: following left to SUMO, no clearance, the paper's order, the
     paper's in-conflict flag), as policy files without one mean."""
-    stored = {"demand": "poisson", **stored}
-    decision = stored.get("controller", {}).get("decision")
+    record = {"demand": "poisson", **record}
+    decision = record.get("controller", {}).get("decision")
     if isinstance(decision, dict):
-        # the top-level settings at theirs (`follow_lanes`), then each part's at its own
-        top = DecisionConfig()
-        decision = {**{f.name: getattr(top, f.name) for f in dataclasses.fields(top)
-                       if f.name not in ("reservation", "observation")}, **decision}
-        for part, defaults in (("reservation", TableConfig()),
-                               ("observation", ObservationConfig())):
-            if isinstance(decision.get(part), dict):
-                decision[part] = {**dataclasses.asdict(defaults), **decision[part]}
-        stored = {**stored, "controller": {**stored["controller"], "decision": decision}}
-    return stored
+        defaults = dataclasses.asdict(DecisionConfig())
+        decision = {**defaults, **decision}
+        for part in ("reservation", "observation"):
+            if isinstance(decision[part], dict):
+                decision[part] = {**defaults[part], **decision[part]}
+        record = {**record, "controller": {**record["controller"], "decision": decision}}
+    return record
 
 
 def reusable(out: Path, config: dict, traced: bool = False) -> Summary | None:

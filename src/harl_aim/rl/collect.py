@@ -138,7 +138,8 @@ class Collector:
         table = ReservationConfig(arrival=cfg.arrival, clearance=cfg.clearance, order=cfg.order,
                                   claim=cfg.claim, hv_right_of_way=cfg.hv_right_of_way,
                                   turn_speeds=cfg.turn_speeds, queues=cfg.queues,
-                                  order_by=cfg.order_by, standing_hvs=cfg.standing_hvs)
+                                  order_by=cfg.order_by, standing_hvs=cfg.standing_hvs,
+                                  hvs_give_way=cfg.hvs_give_way, front_hvs=cfg.front_hvs)
         view = ObservationConfig(layout=cfg.observation, ego_conflict=cfg.ego_conflict,
                                  stopping=cfg.stopping_inputs)
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,

@@ -141,6 +141,17 @@ class TrainConfig:
                               "whatever the order (1; docs/design.md, 'A standing HV is in the "
                               "way'), or by its place in the order alone (0, the paper)", "",
                               ge=0, le=1)
+    hvs_give_way: int = param(0, "in the expected reservation table, an HV holds none of its "
+                              "slots on a point it can still stop before against a vehicle "
+                              "whose movement has the right of way over its own, as SUMO holds "
+                              "it for that vehicle (1; docs/design.md, 'HVs give way, and get "
+                              "their turn'), or by its place in the order (0, the paper)", "",
+                              ge=0, le=1)
+    front_hvs: int = param(0, "in the expected reservation table, with --hv-right-of-way 1: a "
+                           "CAV that can still stop gives way to an HV standing at the front "
+                           "of its lane, whichever movement has the right of way (1; "
+                           "docs/design.md, 'HVs give way, and get their turn'), or only to "
+                           "the HVs with it (0)", "", ge=0, le=1)
     follow_lanes: int = param(0, "a CAV's speed is capped so that it can still stop behind a "
                               "vehicle of another movement from its entrance lane while their "
                               "paths have not parted (1; docs/design.md, 'Following into the "
@@ -193,6 +204,9 @@ class TrainConfig:
         if self.stopping_inputs and self.observation != "local":
             raise FieldError("stopping_inputs", "needs --observation local: the flat view has "
                              "no place for the ego's own inputs")
+        if self.front_hvs and not self.hv_right_of_way:
+            raise FieldError("front_hvs", "needs --hv-right-of-way 1: it widens who the CAVs "
+                             "give way to")
         learned_method(self.method)  # an unknown name is one line naming the known ones
         reward_scheme(self.rewards)
         for name, (low, high) in (("mix_flows", (0.0, 3600.0)), ("mix_hv_shares", (0.0, 1.0))):

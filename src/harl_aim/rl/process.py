@@ -101,13 +101,14 @@ class DecisionConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DecisionConfig:
-        # a policy file from before `hold_rule` was trained with the paper's rule, one from
-        # before `decision_period` decided every 0.5 s, one from before `follow_lanes` left
-        # following to SUMO, one from before `line_guard` had none
-        return cls(float(data["control_zone"]), ObservationConfig(**data["observation"]),
-                   ReservationConfig(**data["reservation"]), int(data.get("hold_rule", 1)),
-                   float(data.get("decision_period", LOWER_DT)),
-                   int(data.get("follow_lanes", 0)), int(data.get("line_guard", 0)))
+        """The settings a policy file carries; one it lacks, from before that setting, is at
+        the setting's default, the behaviour from before it (the paper's HOLD rule, a decision
+        every 0.5 s, following left to SUMO, no guard at the line)."""
+        kinds = {f.name: type(f.default) for f in dataclasses.fields(cls)
+                 if f.default is not dataclasses.MISSING}  # the ones but the two parts
+        return cls(observation=ObservationConfig(**data["observation"]),
+                   reservation=ReservationConfig(**data["reservation"]),
+                   **{k: kind(data[k]) for k, kind in kinds.items() if k in data})
 
     def held(self, status: np.ndarray) -> np.ndarray:
         """Which CAVs of a table's `status` keep their speed by the HOLD rule."""
@@ -227,6 +228,9 @@ class DecisionProcess(ABC):
         self._clear[snap.index], self._zone[snap.index] = table.status == ASSIGNED, self.zone
         self.rows = np.flatnonzero(~snap.is_hv & np.isin(self.zone, (AREA, JUNCTION)))
         """Snapshot rows of the CAVs in the area or the junction: the agents' vehicles."""
+        self._ahead = None if self._following is None else \
+            self._following.ahead(snap, FOLLOW_GAP_M)
+        """`follow_lanes`: who follows whom into the junction, for every agent's cap."""
         stopping = self._stopping(self.rows) if self.config.observation.stopping else None
         self.obs = self._observer.observe(snap, table, self.rows, stopping)
 
@@ -251,8 +255,7 @@ class DecisionProcess(ABC):
         paths have not parted, a decision period after the speed is set) and by `line_guard`
         (one that clashes before its line, to the `roll` rule's speed there)."""
         if self._following is not None:
-            ahead = self._following.ahead(self.snap, FOLLOW_GAP_M)
-            speeds = np.minimum(speeds, self._following.allowed(self.snap, rows, ahead,
+            speeds = np.minimum(speeds, self._following.allowed(self.snap, rows, self._ahead,
                                                                 FOLLOW_GAP_M, self.period))
         if self.config.line_guard:
             guarded = self.table.clash[rows] & (self.snap.dist_to_stop[rows] > 0)
