@@ -483,7 +483,8 @@ def test_an_hv_that_can_still_stop_holds_nothing_against_a_vehicle_it_yields_to(
     10 m out at 2 m/s, for slots 75-99. Ordered by distance B is first, and A and C clash
     with it, though SUMO will hold B for A. With `hvs_give_way` A is clear and C still clashes.
     B counts against A again where it can no longer stop (here: at a braking of 0.1 m/s^2),
-    and where its movement does not yield to A's."""
+    where its movement does not yield to A's, and within a length of its line (4 m out: slots
+    45-70), where SUMO may give it a gap the table does not see."""
     points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
                             np.full((3, 1), 5.0))
     net = right_of_way_net([[False, False, False], [True, False, False],
@@ -491,7 +492,7 @@ def test_an_hv_that_can_still_stop_holds_nothing_against_a_vehicle_it_yields_to(
     movement, is_hv = np.array([0, 1, 2]), np.array([False, True, False])
     dist, speed = np.array([75.0, 8.0, 10.0]), np.array([12.0, 2.0, 2.0])
 
-    def table(give_way: int, net=net, **kw):
+    def table(give_way: int, net=net, dist=dist, **kw):
         cfg = ReservationConfig(hvs_give_way=give_way, **kw)
         return ReservationBuilder(points, cfg, None, net).build(movement, dist, speed, 5.0,
                                                                 is_hv=is_hv)
@@ -502,6 +503,7 @@ def test_an_hv_that_can_still_stop_holds_nothing_against_a_vehicle_it_yields_to(
     no_yield = right_of_way_net([[False, False, False], [False, False, False],
                                  [False, True, False]])
     assert list(table(1, net=no_yield).clash) == [True, False, True]
+    assert list(table(1, dist=np.array([75.0, 4.0, 10.0])).clash) == [True, False, False]
     with pytest.raises(ValueError, match="right of way"):
         ReservationBuilder(points, ReservationConfig(hvs_give_way=1))
 

@@ -132,11 +132,11 @@ class ReservationConfig:
                               "an HV standing with its body on a conflict point's stretch "
                               "wherever it asks for that point, whatever the order (1), or by "
                               "their places in the order alone (0, the paper)", "", ge=0, le=1)
-    hvs_give_way: int = param(0, "an HV holds none of its slots on a point it can still stop "
-                              "before (at commit_decel) against a vehicle whose movement has "
-                              "the right of way over its own, whatever the order, as SUMO "
-                              "holds it for that vehicle (1), or by its place in the order (0, "
-                              "the paper)", "", ge=0, le=1)
+    hvs_give_way: int = param(0, "an HV more than a length before its line holds none of its "
+                              "slots on a point it can still stop before (at commit_decel) "
+                              "against a vehicle whose movement has the right of way over its "
+                              "own, whatever the order, as SUMO slows it for that vehicle (1), "
+                              "or by its place in the order (0, the paper)", "", ge=0, le=1)
     front_hvs: int = param(0, "with hv_right_of_way: a CAV that can still stop also gives way "
                            "to an HV standing at the front of its lane, whichever movement has "
                            "the right of way (1), or only to the HVs with it (0)", "",
@@ -451,9 +451,9 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     the turns' speed limits, which the paper's exits then use in place of a higher speed;
     `standing`: (N,) the vehicles that hold the points their bodies stand on, and (N,) those
     that still clash with them there whatever the order (the ones that can still stop);
-    `gives_way`: (N,) the vehicles (HVs) whose requests at the points they can still stop
-    before (at `commit_decel`) hold nothing against a vehicle whose movement they yield to,
-    and the net's (M, M) right of way (`hvs_give_way`)."""
+    `gives_way`: (N,) the HVs, whose requests at the points they can still stop before (at
+    `commit_decel`), while more than a length before their line, hold nothing against a
+    vehicle whose movement they yield to, and the net's (M, M) right of way (`hvs_give_way`)."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -522,11 +522,14 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     # asks for one of them (Algorithm 1 writes every request into M, clashing or not)
     before_me = first[cell]
     if gives_way is not None:
-        # SUMO stops such an HV for its foe: short of a point it can still stop before, it waits
+        # SUMO slows such an HV for its foe as it comes: one still more than a length before
+        # its line, short of a point it can still stop before, waits there. At the front of
+        # its lane it may take a gap SUMO sees and the table does not: it counts as it ranks
         counted = np.zeros(len(cell), dtype=bool)
         counted[held] = True
         hvs, yields = gives_way
-        can_stop = hvs[vehicle] & (d_in > speed[vehicle] ** 2 / (2 * cfg.commit_decel))
+        coming = hvs & (dist_to_stop > length)
+        can_stop = coming[vehicle] & (d_in > speed[vehicle] ** 2 / (2 * cfg.commit_decel))
         gives = _expand(*requests[:3], _intervals(arrive, leave, d_out, point, can_stop,
                                                   cfg)[3], horizon)[1]
         before_me = _first_not_giving(cell, cell_vehicle, cell_rank, movement, n_cells, n,

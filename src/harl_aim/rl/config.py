@@ -141,8 +141,9 @@ class TrainConfig:
                               "whatever the order (1; docs/design.md, 'A standing HV is in the "
                               "way'), or by its place in the order alone (0, the paper)", "",
                               ge=0, le=1)
-    hvs_give_way: int = param(0, "in the expected reservation table, an HV holds none of its "
-                              "slots on a point it can still stop before against a vehicle "
+    hvs_give_way: int = param(0, "in the expected reservation table, an HV more than a length "
+                              "before its line holds none of its slots on a point it can still "
+                              "stop before against a vehicle "
                               "whose movement has the right of way over its own, as SUMO holds "
                               "it for that vehicle (1; docs/design.md, 'HVs give way, and get "
                               "their turn'), or by its place in the order (0, the paper)", "",
