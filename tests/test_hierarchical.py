@@ -246,17 +246,15 @@ def test_table_3s_decision_period_decides_every_0_2_s_within_its_speed_changes(t
         HierarchicalProcess(sc, DecisionConfig(decision_period=0.25))
 
 
-def test_the_line_guard_holds_a_clashing_cav_to_the_speed_it_can_stop_at_its_line(tmp_path):
-    """With `line_guard`, every agent asking for its strongest acceleration, a CAV that the
-    table says clashes before its line is commanded no faster than the `roll` rule's speed
-    (it can still stop 1 m before its line, a period on); CAVs that do not clash go faster
-    than that."""
+def _flat_out(tmp_path, config: DecisionConfig):
+    """60 s of 900 veh/lane/h at HV share 0.3 (seed 4) with every agent asking for its
+    strongest acceleration: at each decision, the process, the snapshot rows of the acting
+    CAVs (the area's, then the junction's) and their commanded speeds, before the step."""
     sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=90.0,
                         seed=4)
-    core = HierarchicalProcess(sc, DecisionConfig(line_guard=1), end_time=80.0)
+    core = HierarchicalProcess(sc, config, end_time=80.0)
     rollout = Rollout(core, start=20.0)
     rollout.reset()
-    guarded = passed = 0
     try:
         while not rollout.done:
             for _ in range(2):  # the upper level, then the lower one
@@ -266,16 +264,26 @@ def test_the_line_guard_holds_a_clashing_cav_to_the_speed_it_can_stop_at_its_lin
             rows = np.concatenate([core.rows[core.zone[core.rows] == zone]
                                    for zone in (AREA, JUNCTION)])
             assert list(vehicles) == list(core.snap.index[rows])
-            roll = core._stopping(rows)[1]
-            before = core.snap.dist_to_stop[rows] > 0
-            held = core.table.clash[rows] & before
-            assert np.all(speeds[held] <= roll[held] + 1e-9)
-            guarded += int(np.sum(held & (roll < core.snap.speed[rows])))
-            passed += int(np.sum(~held & before & (speeds > roll + 1e-6)))
+            yield core, rows, speeds
             rollout.step(vehicles, speeds)
-        assert guarded and passed, "the guard held some CAVs and let others go"
     finally:
         rollout.close()
+
+
+def test_the_line_guard_holds_a_clashing_cav_to_the_speed_it_can_stop_at_its_line(tmp_path):
+    """With `line_guard`, every agent asking for its strongest acceleration, a CAV that the
+    table says clashes before its line is commanded no faster than the `roll` rule's speed
+    (it can still stop 1 m before its line, a period on); CAVs that do not clash go faster
+    than that."""
+    guarded = passed = 0
+    for core, rows, speeds in _flat_out(tmp_path, DecisionConfig(line_guard=1)):
+        roll = core._stopping(rows)[1]
+        before = core.snap.dist_to_stop[rows] > 0
+        held = core.table.clash[rows] & before
+        assert np.all(speeds[held] <= roll[held] + 1e-9)
+        guarded += int(np.sum(held & (roll < core.snap.speed[rows])))
+        passed += int(np.sum(~held & before & (speeds > roll + 1e-6)))
+    assert guarded and passed, "the guard held some CAVs and let others go"
 
 
 @pytest.mark.parametrize("follow_lanes", [1, 0])
@@ -288,30 +296,17 @@ def test_follow_lanes_caps_a_cav_behind_a_vehicle_of_another_movement_from_its_l
     from harl_aim.rl.process import FOLLOW_GAP_M, FOLLOW_LATERAL_GAP_M
     from harl_aim.sim.following import LaneFollowing
 
-    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=90.0,
-                        seed=4)
-    vs = sc.vehicles
-    follow = LaneFollowing(sc.net, vs.width + FOLLOW_LATERAL_GAP_M, vs.length, vs.decel)
-    core = HierarchicalProcess(sc, DecisionConfig(follow_lanes=follow_lanes), end_time=80.0)
-    rollout = Rollout(core, start=20.0)
-    rollout.reset()
     held = over = 0
-    try:
-        while not rollout.done:
-            for _ in range(2):  # the upper level, then the lower one
-                command = core.take({a: np.full(len(b.vehicles), AGENTS[a].high)
-                                     for a, b in core.batches().items()})
-            vehicles, speeds = command
-            rows = np.concatenate([core.rows[core.zone[core.rows] == zone]
-                                   for zone in (AREA, JUNCTION)])
-            cap = follow.allowed(core.snap, rows, follow.ahead(core.snap, FOLLOW_GAP_M),
-                                 FOLLOW_GAP_M, core.period)
-            asked = np.minimum(core.snap.speed[rows] + vs.accel * core.period, vs.max_speed)
-            held += int(np.sum(cap < asked - 1e-6))
-            over += int(np.sum(speeds > cap + 1e-6))
-            rollout.step(vehicles, speeds)
-    finally:
-        rollout.close()
+    follow = None
+    for core, rows, speeds in _flat_out(tmp_path, DecisionConfig(follow_lanes=follow_lanes)):
+        vs = core.scenario.vehicles
+        follow = follow or LaneFollowing(core.scenario.net, vs.width + FOLLOW_LATERAL_GAP_M,
+                                         vs.length, vs.decel)
+        cap = follow.allowed(core.snap, rows, follow.ahead(core.snap, FOLLOW_GAP_M),
+                             FOLLOW_GAP_M, core.period)
+        asked = np.minimum(core.snap.speed[rows] + vs.accel * core.period, vs.max_speed)
+        held += int(np.sum(cap < asked - 1e-6))
+        over += int(np.sum(speeds > cap + 1e-6))
     if follow_lanes:
         assert over == 0 and held, "the cap held some CAVs and none went faster than it"
     else:

@@ -483,6 +483,12 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     requests = _intervals(arrive, leave, d_out, point, vehicle, cfg)
     cell, cell_vehicle = _expand(*requests, horizon)
     n_cells = paths.n_points * horizon
+
+    def per_cell(values: np.ndarray) -> np.ndarray:
+        """A per-entry (vehicle, point) array as one value per (cell, vehicle) request."""
+        return _expand(*requests[:3], _intervals(arrive, leave, d_out, point, values, cfg)[3],
+                       horizon)[1]
+
     cell_rank = rank[cell_vehicle]
     barred = None
     if standing is not None:
@@ -490,8 +496,7 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
         occupant = np.full(n_cells, -1, dtype=np.int64)
         # its body on the point's stretch now: front past where it begins, rear not past its end
         on = stands[vehicle] & (d_in <= 0) & (d_out > 0)
-        cell_on = _expand(*requests[:3], _intervals(arrive, leave, d_out, point, on, cfg)[3],
-                          horizon)[1]
+        cell_on = per_cell(on)
         occupant[cell[cell_on]] = cell_vehicle[cell_on]
         barred = (occupant[cell] >= 0) & (occupant[cell] != cell_vehicle) & \
             may_stop[cell_vehicle]
@@ -530,10 +535,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
         hvs, yields = gives_way
         coming = hvs & (dist_to_stop > length)
         can_stop = coming[vehicle] & (d_in > speed[vehicle] ** 2 / (2 * cfg.commit_decel))
-        gives = _expand(*requests[:3], _intervals(arrive, leave, d_out, point, can_stop,
-                                                  cfg)[3], horizon)[1]
         before_me = _first_not_giving(cell, cell_vehicle, cell_rank, movement, n_cells, n,
-                                      counted, gives, yields)
+                                      counted, per_cell(can_stop), yields)
     ahead, behind = before_me < cell_rank, last[cell] > cell_rank
     if give_way is not None:  # one that gives way holds nothing, so none is clashed by it
         ahead, behind = ahead | cav_gives, (behind & counts_in) | hv_given
