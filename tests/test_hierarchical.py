@@ -1,6 +1,8 @@
 """HARL's decision process over a real rollout: per-role batches, decision times, held upper
 actions, period-summed rewards, outcomes."""
 
+from contextlib import closing
+
 import numpy as np
 import pytest
 
@@ -249,7 +251,8 @@ def test_table_3s_decision_period_decides_every_0_2_s_within_its_speed_changes(t
 def _flat_out(tmp_path, config: DecisionConfig):
     """60 s of 900 veh/lane/h at HV share 0.3 (seed 4) with every agent asking for its
     strongest acceleration: at each decision, the process, the snapshot rows of the acting
-    CAVs (the area's, then the junction's) and their commanded speeds, before the step."""
+    CAVs (the area's, then the junction's) and their commanded speeds, before the step. Use
+    it under `contextlib.closing`, so that a failed assertion closes SUMO at once."""
     sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=90.0,
                         seed=4)
     core = HierarchicalProcess(sc, config, end_time=80.0)
@@ -276,13 +279,14 @@ def test_the_line_guard_holds_a_clashing_cav_to_the_speed_it_can_stop_at_its_lin
     (it can still stop 1 m before its line, a period on); CAVs that do not clash go faster
     than that."""
     guarded = passed = 0
-    for core, rows, speeds in _flat_out(tmp_path, DecisionConfig(line_guard=1)):
-        roll = core._stopping(rows)[1]
-        before = core.snap.dist_to_stop[rows] > 0
-        held = core.table.clash[rows] & before
-        assert np.all(speeds[held] <= roll[held] + 1e-9)
-        guarded += int(np.sum(held & (roll < core.snap.speed[rows])))
-        passed += int(np.sum(~held & before & (speeds > roll + 1e-6)))
+    with closing(_flat_out(tmp_path, DecisionConfig(line_guard=1))) as decisions:
+        for core, rows, speeds in decisions:
+            roll = core._stopping(rows)[1]
+            before = core.snap.dist_to_stop[rows] > 0
+            held = core.table.clash[rows] & before
+            assert np.all(speeds[held] <= roll[held] + 1e-9)
+            guarded += int(np.sum(held & (roll < core.snap.speed[rows])))
+            passed += int(np.sum(~held & before & (speeds > roll + 1e-6)))
     assert guarded and passed, "the guard held some CAVs and let others go"
 
 
@@ -298,15 +302,17 @@ def test_follow_lanes_caps_a_cav_behind_a_vehicle_of_another_movement_from_its_l
 
     held = over = 0
     follow = None
-    for core, rows, speeds in _flat_out(tmp_path, DecisionConfig(follow_lanes=follow_lanes)):
-        vs = core.scenario.vehicles
-        follow = follow or LaneFollowing(core.scenario.net, vs.width + FOLLOW_LATERAL_GAP_M,
-                                         vs.length, vs.decel)
-        cap = follow.allowed(core.snap, rows, follow.ahead(core.snap, FOLLOW_GAP_M),
-                             FOLLOW_GAP_M, core.period)
-        asked = np.minimum(core.snap.speed[rows] + vs.accel * core.period, vs.max_speed)
-        held += int(np.sum(cap < asked - 1e-6))
-        over += int(np.sum(speeds > cap + 1e-6))
+    with closing(_flat_out(tmp_path, DecisionConfig(follow_lanes=follow_lanes))) as decisions:
+        for core, rows, speeds in decisions:
+            vs = core.scenario.vehicles
+            follow = follow or LaneFollowing(core.scenario.net,
+                                             vs.width + FOLLOW_LATERAL_GAP_M, vs.length,
+                                             vs.decel)
+            cap = follow.allowed(core.snap, rows, follow.ahead(core.snap, FOLLOW_GAP_M),
+                                 FOLLOW_GAP_M, core.period)
+            asked = np.minimum(core.snap.speed[rows] + vs.accel * core.period, vs.max_speed)
+            held += int(np.sum(cap < asked - 1e-6))
+            over += int(np.sum(speeds > cap + 1e-6))
     if follow_lanes:
         assert over == 0 and held, "the cap held some CAVs and none went faster than it"
     else:

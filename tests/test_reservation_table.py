@@ -484,7 +484,8 @@ def test_an_hv_that_can_still_stop_holds_nothing_against_a_vehicle_it_yields_to(
     with it, though SUMO will hold B for A. With `hvs_give_way` A is clear and C still clashes.
     B counts against A again where it can no longer stop (here: at a braking of 0.1 m/s^2),
     where its movement does not yield to A's, and within a length of its line (4 m out: slots
-    45-70), where SUMO may give it a gap the table does not see."""
+    45-70), where SUMO may give it a gap the table does not see. B itself is still marked
+    clashed by A (with C out of the way, 300 m out), so its neighbours see it in Lc."""
     points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
                             np.full((3, 1), 5.0))
     net = right_of_way_net([[False, False, False], [True, False, False],
@@ -504,8 +505,16 @@ def test_an_hv_that_can_still_stop_holds_nothing_against_a_vehicle_it_yields_to(
                                  [False, True, False]])
     assert list(table(1, net=no_yield).clash) == [True, False, True]
     assert list(table(1, dist=np.array([75.0, 4.0, 10.0])).clash) == [True, False, False]
+    alone = table(1, dist=np.array([75.0, 8.0, 300.0]))
+    assert list(alone.clash) == [False, False, False]
+    assert list(alone.clashed) == [False, True, False]
     with pytest.raises(ValueError, match="right of way"):
         ReservationBuilder(points, ReservationConfig(hvs_give_way=1))
+    for cfg, says in ((ReservationConfig(hvs_give_way=1), "hvs_give_way needs"),
+                      (ReservationConfig(hvs_give_way=1, standing_hvs=1),
+                       "standing_hvs, hvs_give_way need")):
+        with pytest.raises(ValueError, match=f"^{says} to know which vehicles are HVs$"):
+            ReservationBuilder(points, cfg, None, net).build(movement, dist, speed, 5.0)
 
 
 def test_front_hvs_have_a_cav_that_can_still_stop_give_way_to_an_hv_standing_at_its_line():
@@ -513,7 +522,8 @@ def test_front_hvs_have_a_cav_that_can_still_stop_give_way_to_an_hv_standing_at_
     still stop: 20 m at 2.5 m/s^2). SUMO holds B until A has passed, and B holds A up nowhere
     under `hv_right_of_way` alone. With `front_hvs` A gives way to B from B's earliest arrival
     on (A clashes and holds nothing, B is clear), so that B gets its gap. B standing 10 m out
-    is not at the front of its lane, and A 15 m out can no longer stop: neither gives way."""
+    is not at the front of its lane (and asks for nothing here: it yields, so its arrival is
+    d/v), and A 15 m out can no longer stop: neither gives way."""
     from harl_aim.scenario.config import VehicleSpec
     movement, is_hv = np.array([0, 1]), np.array([False, True])
     b_yields = right_of_way_net([[False, False], [True, False]])
@@ -531,3 +541,30 @@ def test_front_hvs_have_a_cav_that_can_still_stop_give_way_to_an_hv_standing_at_
     assert clash(1, dist=(15.0, 1.0)) == [False, False]
     with pytest.raises(ValueError, match="front_hvs needs hv_right_of_way"):
         ReservationBuilder(one_point(2), ReservationConfig(front_hvs=1), None, b_yields)
+
+
+def test_front_hvs_count_only_an_hv_at_the_front_of_its_lane_and_of_another_movement():
+    """Under `window` arrivals a standing HV asks for its points from its earliest arrival
+    wherever it stands. A, a CAV 8 m out at 1 m/s (it can still stop), ranks before B, an HV
+    standing before its line that yields to A (A's point lies 0.5 m past its line, B's 12 m
+    past its own), and both ask for the point at once. With `front_hvs` A gives way to B
+    standing 1 m out (A clashes, B is clear), not to B 10 m out, where the order decides (B
+    clashes). C, a CAV 7 m behind such an HV on the HV's own movement at 4 m/s, ranked before
+    it by time, does not give way to it: the order decides there too."""
+    from harl_aim.scenario.config import VehicleSpec
+
+    def table(dist, speed, movement, is_hv, points, yields, **kw):
+        cfg = ReservationConfig(arrival="window", hv_right_of_way=1, front_hvs=1, **kw)
+        return ReservationBuilder(points, cfg, VehicleSpec(), right_of_way_net(yields)).build(
+            np.array(movement), np.array(dist), np.array(speed), 5.0, is_hv=np.array(is_hv))
+
+    apart = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
+                           np.array([[0.5], [12.0]]))
+    crossing = dict(speed=[1.0, 0.0], movement=[0, 1], is_hv=[False, True], points=apart,
+                    yields=[[False, False], [True, False]])
+    front = table([8.0, 1.0], **crossing)
+    assert list(front.rank) == [0, 1] and list(front.clash) == [True, False]
+    assert list(table([8.0, 10.0], **crossing).clash) == [False, True]
+    behind = table([1.0, 7.0], [0.0, 4.0], [1, 1], [True, False], one_point(2),
+                   [[False, False], [True, False]], order_by="time")
+    assert list(behind.rank) == [1, 0] and list(behind.clash) == [True, False]

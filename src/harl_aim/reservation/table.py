@@ -61,6 +61,21 @@ read the table, so the order cannot make one wait. With 1, a CAV that can still 
 line clashes with every HV whose movement has the right of way over its own by the net's
 `<request>` rules and that asks for one of its slots, whatever their order, and that HV is
 clashed; 0 is the paper's table, where only the order decides.
+
+`hvs_give_way` (beyond the paper; docs/design.md, "HVs give way, and get their turn"): SUMO
+slows an HV for a vehicle whose movement has the right of way over its own. With 1, an HV more
+than a length before its line holds nothing, on a point it can still stop before (at
+`commit_decel`), against such a vehicle, whatever the order: that vehicle does not clash with
+it. The HV itself is still marked clashed there (it holds a slot the other asks for), so its
+neighbours see it in Lc. Within a length of its line SUMO may give it a gap the table does not
+see, and it counts as it ranks.
+
+`front_hvs` (beyond the paper; same entry), with `hv_right_of_way`: a CAV that can still stop
+also gives way to an HV standing at the front of a lane of another movement (within a length of
+its line, or past it), whichever movement has the right of way, so that a yielding HV gets its
+gap. It gives way at once, with no patience, and so can starve the road with the right of way;
+it needs a window arrival to act on HVs that stand short of the point (under `speed` their
+d/v lies past the horizon).
 """
 
 from __future__ import annotations
@@ -256,7 +271,8 @@ class ReservationBuilder:
                  "go-now claims": cfg.claim == "go-now", "hv_right_of_way": cfg.hv_right_of_way,
                  "standing_hvs": cfg.standing_hvs, "hvs_give_way": cfg.hvs_give_way}
         if is_hv is None and any(needs.values()):
-            raise ValueError(f"{', '.join(k for k, on in needs.items() if on)} need to know "
+            named = [k for k, on in needs.items() if on]
+            raise ValueError(f"{', '.join(named)} need{'s' if len(named) == 1 else ''} to know "
                              "which vehicles are HVs")
         yielding = go_now = None
         standing_hv = np.zeros(len(speed), bool) if is_hv is None else \
@@ -267,12 +283,12 @@ class ReservationBuilder:
         # SUMO holds it for its foes (a left-turner waiting inside the junction), so it does
         # not go first, or it and the CAV it waits for would wait for each other
         committed = (dist_to_stop <= speed ** 2 / (2 * cfg.commit_decel)) & ~standing_hv
+        at_front = dist_to_stop <= length  # at the front of its lane: within a length, or past
         if cfg.claim == "go-now":
             go_now = ~np.asarray(is_hv, bool) & ~committed
         give_way = None
         if cfg.hv_right_of_way:
-            # standing at the front of its lane: within a length of its line, or past it
-            front = standing_hv & (dist_to_stop <= length) if cfg.front_hvs else None
+            front = standing_hv & at_front if cfg.front_hvs else None
             give_way = _GiveWay(self._yields, np.asarray(is_hv, bool),
                                 ~np.asarray(is_hv, bool) & ~committed,
                                 round(cfg.hv_gap / cfg.slot_length), cfg.horizon, front)
@@ -282,16 +298,19 @@ class ReservationBuilder:
         if cfg.order == "committed":
             key = _committed_key(key, committed, self._lane[movement], dist_to_stop)
         return _build(self.paths, cfg, movement, dist_to_stop, speed, length,
-                      assigned_before, key, None if cfg.arrival == "speed" else self._reach,
+                      assigned_before, key, at_front,
+                      None if cfg.arrival == "speed" else self._reach,
                       yielding, go_now, self._go, give_way, self._turn_top,
                       (standing_hv, ~committed) if cfg.standing_hvs else None,
-                      (np.asarray(is_hv, bool), self._yields) if cfg.hvs_give_way else None)
+                      (np.asarray(is_hv, bool) & ~at_front, self._yields)
+                      if cfg.hvs_give_way else None)
 
 
 @dataclass(frozen=True)
 class _GiveWay:
     """Who gives way to whom whatever the order: the CAVs that can still stop (`cavs`, per
-    vehicle) to the HVs (`hvs`) whose movements they yield to (`yields`, the net's (M, M))."""
+    vehicle) to the HVs (`hvs`) whose movements they yield to (`yields`, the net's (M, M)),
+    and to the HVs of `front` of every other movement."""
 
     yields: np.ndarray
     hvs: np.ndarray
@@ -300,20 +319,23 @@ class _GiveWay:
     """[slots] an HV's requests are widened by this many slots on each side"""
     horizon: int
     front: np.ndarray | None = None
-    """(N,) HVs that every CAV that can still stop gives way to, whatever the right of way"""
+    """(N,) HVs that every CAV of another movement that can still stop gives way to, whatever
+    the right of way"""
 
     def clashes(self, cell: np.ndarray, vehicle: np.ndarray, movement: np.ndarray,
                 n_cells: int, hv_intervals: list[_Intervals]) -> tuple[np.ndarray, np.ndarray]:
-        """Per (cell, vehicle) request: the CAV's that an HV with the right of way over it also
-        asks for, and the HV's that such a CAV asks for. `hv_intervals`: the HVs' requests as
-        intervals (their own, and any they make of the CAVs only), widened here by the gap."""
+        """Per (cell, vehicle) request: the CAV's that an HV it gives way to also asks for,
+        and the HV's that such a CAV asks for. `hv_intervals`: the HVs' requests as intervals
+        (their own, and any they make of the CAVs only), widened here by the gap."""
         m = movement[vehicle]
         hv, cav = self.hvs[vehicle], self.cavs[vehicle]
         n_movements = self.yields.shape[0]
-        # column n_movements stands for the HVs of `front`, to which every movement yields
-        yields = np.column_stack([self.yields, np.ones(n_movements, dtype=bool)])
-        column = movement if self.front is None else np.where(self.front, n_movements, movement)
-        asked = np.zeros((n_cells, n_movements + 1), dtype=bool)  # (cell, column)
+        # column n_movements + k stands for the HVs of `front` on movement k, to which every
+        # other movement yields (one behind it on its own movement waits for it anyway)
+        yields = np.column_stack([self.yields, ~np.eye(n_movements, dtype=bool)])
+        column = movement if self.front is None else \
+            np.where(self.front, n_movements + movement, movement)
+        asked = np.zeros((n_cells, 2 * n_movements), dtype=bool)  # (cell, column)
         for point, start, end, who in hv_intervals:
             # a slot is asked for when one within `gap` slots of it is: each interval, as it
             # lies within the horizon, widened by the gap on both sides
@@ -437,7 +459,7 @@ and more seconds than any arrival takes (`order_by` time)."""
 
 def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndarray,
            dist_to_stop: np.ndarray, speed: np.ndarray, length: float | np.ndarray,
-           assigned_before: np.ndarray | None, key: np.ndarray,
+           assigned_before: np.ndarray | None, key: np.ndarray, at_front: np.ndarray,
            reach: tuple[float, float] | None = None,
            yielding: np.ndarray | None = None, go_now: np.ndarray | None = None,
            go: _GoNow | None = None, give_way: _GiveWay | None = None,
@@ -445,15 +467,17 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            standing: tuple[np.ndarray, np.ndarray] | None = None,
            gives_way: tuple[np.ndarray, np.ndarray] | None = None) -> ReservationTable:
     """`key` (N,): the sort key of the assignment order (`order_by`'s, and the committed
-    order's groups and lanes); `yielding` (N,): vehicles booked at the paper's d/v whatever
+    order's groups and lanes); `at_front` (N,): the vehicles within a length of their line or
+    past it; `yielding` (N,): vehicles booked at the paper's d/v whatever
     `reach` says; `go_now` (N,): vehicles booked by `go`'s profile; `give_way`: the CAVs that
-    clash with the HVs they yield to whatever the order (`hv_right_of_way`); `turn_top` (M,):
+    clash with the HVs they give way to whatever the order (`hv_right_of_way`, `front_hvs`);
+    `turn_top` (M,):
     the turns' speed limits, which the paper's exits then use in place of a higher speed;
     `standing`: (N,) the vehicles that hold the points their bodies stand on, and (N,) those
     that still clash with them there whatever the order (the ones that can still stop);
-    `gives_way`: (N,) the HVs, whose requests at the points they can still stop before (at
-    `commit_decel`), while more than a length before their line, hold nothing against a
-    vehicle whose movement they yield to, and the net's (M, M) right of way (`hvs_give_way`)."""
+    `gives_way`: (N,) the HVs more than a length before their line, whose requests at the
+    points they can still stop before (at `commit_decel`) hold nothing against a vehicle whose
+    movement they yield to, and the net's (M, M) right of way (`hvs_give_way`)."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -508,7 +532,7 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
         by_hv = give_way.hvs[requests[3]]
         hv_requests = [tuple(x[by_hv] for x in requests)]
         if yielding is not None and reach is not None:
-            late = yielding[vehicle] & (dist_to_stop[vehicle] <= length[vehicle])
+            late = (yielding & at_front)[vehicle]
             hv_requests.append(_intervals(earliest_arrival(d_in[late], speed[vehicle[late]],
                                                            *reach),
                                           leave[late], d_out[late], point[late], vehicle[late],
@@ -532,8 +556,7 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
         # its lane it may take a gap SUMO sees and the table does not: it counts as it ranks
         counted = np.zeros(len(cell), dtype=bool)
         counted[held] = True
-        hvs, yields = gives_way
-        coming = hvs & (dist_to_stop > length)
+        coming, yields = gives_way
         can_stop = coming[vehicle] & (d_in > speed[vehicle] ** 2 / (2 * cfg.commit_decel))
         before_me = _first_not_giving(cell, cell_vehicle, cell_rank, movement, n_cells, n,
                                       counted, per_cell(can_stop), yields)
