@@ -4,11 +4,15 @@ method starves (docs/results.md, "Who gets through").
 
     python scripts/approach_counts.py results/reproduce/hv0.8/runs/sumo-priority/flow900/seed1
     python scripts/approach_counts.py 'results/reproduce/hv0.8/runs/*/flow900/seed1'
+    python scripts/approach_counts.py --pool 'results/reproduce/hv0.2/runs/harl/flow450/seed*'
 
 Each argument is a run folder (one that `harl-aim evaluate` or `reproduce` wrote, with its
 `vehicles.csv`), or a quoted pattern of them. One line per run: for each approach (the edge a
 movement comes from), the measured vehicles that completed the 30 m window, and their mean
-t_cross in seconds.
+t_cross in seconds. With `--pool`, one line more for all the runs together: per approach, the
+mean number of vehicles per run and the mean t_cross of all of them. Set beside another
+method's, it says whether a higher mean over all vehicles is slower crossings or only more
+vehicles of a slow approach getting through.
 """
 
 from __future__ import annotations
@@ -21,20 +25,28 @@ from collections import defaultdict
 from pathlib import Path
 
 
-def approach_counts(run: Path) -> dict[str, tuple[int, float]]:
-    """Per approach: the measured vehicles that crossed the window, and their mean t_cross."""
+def crossings(run: Path) -> dict[str, list[float]]:
+    """Per approach: the t_cross [s] of each measured vehicle that crossed the window."""
     crossed: dict[str, list[float]] = defaultdict(list)
     with open(run / "vehicles.csv", newline="") as f:
         for row in csv.DictReader(f):
             if row["measured"] == "1" and row["t_cross_s"]:
                 approach = row["movement_name"].split("_")[0]  # "S2C_0->C2N_0 straight"
                 crossed[approach].append(float(row["t_cross_s"]))
-    return {a: (len(t), sum(t) / len(t)) for a, t in sorted(crossed.items())}
+    return crossed
+
+
+def _line(counts: dict[str, tuple[float, float]], count: str = "{:d}") -> str:
+    cells = ", ".join(f"{a} {count.format(n)} ({t:.1f} s)" for a, (n, t) in counts.items())
+    return f"{count.format(sum(n for n, _ in counts.values()))} vehicles; " \
+        f"{cells or 'none crossed'}"
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="+", help="run folders, or quoted patterns of them")
+    p.add_argument("--pool", action="store_true",
+                   help="a last line over all the runs: vehicles per run, mean t_cross")
     args = p.parse_args(argv)
     runs = sorted({Path(r) for pattern in args.runs for r in (glob.glob(pattern) or [pattern])})
     missing = [r for r in runs if not (r / "vehicles.csv").is_file()]
@@ -42,16 +54,24 @@ def main(argv: list[str] | None = None) -> int:
         print(f"approach_counts: {missing[0]} holds no vehicles.csv (a run folder of "
               "`harl-aim evaluate` is needed)", file=sys.stderr)
         return 2
+    pooled: dict[str, list[float]] = defaultdict(list)
+    lines = []
     for run in runs:
         try:
-            counts = approach_counts(run)
+            crossed = crossings(run)
         except (KeyError, ValueError, csv.Error) as e:
             print(f"approach_counts: {run / 'vehicles.csv'} is not a run's vehicles.csv "
                   f"(needs movement_name, t_cross_s and measured: {e})", file=sys.stderr)
             return 2
-        total = sum(n for n, _ in counts.values())
-        cells = ", ".join(f"{a} {n} ({t:.1f} s)" for a, (n, t) in counts.items())
-        print(f"{run}: {total} vehicles; {cells or 'none crossed'}")
+        lines.append(f"{run}: " + _line({a: (len(t), sum(t) / len(t))
+                                          for a, t in sorted(crossed.items())}))
+        for a, t in crossed.items():
+            pooled[a] += t
+    if args.pool:
+        lines.append(f"{len(runs)} runs, per run: " + _line(
+            {a: (len(t) / len(runs), sum(t) / len(t)) for a, t in sorted(pooled.items())},
+            "{:.1f}"))
+    print("\n".join(lines))
     return 0
 
 

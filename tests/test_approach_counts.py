@@ -35,3 +35,19 @@ def test_a_broken_vehicles_file_is_one_line_and_exit_2(tmp_path):
     out = subprocess.run([*SCRIPT, str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
     assert "is not a run's vehicles.csv" in out.stderr and not out.stdout
+
+
+def test_pool_adds_a_line_per_run_over_all_runs(tmp_path):
+    """Two runs, 3 and 1 vehicles: per run 1.5 of S2C at the mean of all three, 0.5 of N2C."""
+    for name, rows in (("a", ["v0,1,S2C_0->C2N_0 straight,hv,10.0,1\n",
+                              "v1,3,S2C_1->C2W_1 left,cav,20.0,1\n",
+                              "v2,9,N2C_0->C2S_0 straight,cav,6.0,1\n"]),
+                       ("b", ["v0,1,S2C_0->C2N_0 straight,hv,30.0,1\n"])):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "vehicles.csv").write_text(HEADER + "".join(rows))
+    out = subprocess.run([*SCRIPT, "--pool", str(tmp_path / "*")], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert lines[1] == f"{tmp_path / 'b'}: 1 vehicles; S2C 1 (30.0 s)"
+    assert lines[2] == "2 runs, per run: 2.0 vehicles; N2C 0.5 (6.0 s), S2C 1.5 (20.0 s)"
