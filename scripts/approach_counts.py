@@ -1,6 +1,7 @@
 """How many vehicles of each approach a run's measured hour passed through the junction, and
 their mean t_cross: what the means over all vehicles leave out, such as an approach that a
-method starves (docs/results.md, "Who gets through").
+method starves (docs/results.md, "Who gets through"; `reproduce` writes the same counts as
+tables, from `harl_aim.report.approaches`).
 
     python scripts/approach_counts.py results/reproduce/hv0.8/runs/sumo-priority/flow900/seed1
     python scripts/approach_counts.py 'results/reproduce/hv0.8/runs/*/flow900/seed1'
@@ -21,19 +22,9 @@ import argparse
 import csv
 import glob
 import sys
-from collections import defaultdict
 from pathlib import Path
 
-
-def crossings(run: Path) -> dict[str, list[float]]:
-    """Per approach: the t_cross [s] of each measured vehicle that crossed the window."""
-    crossed: dict[str, list[float]] = defaultdict(list)
-    with open(run / "vehicles.csv", newline="") as f:
-        for row in csv.DictReader(f):
-            if row["measured"] == "1" and row["t_cross_s"]:
-                approach = row["movement_name"].split("_")[0]  # "S2C_0->C2N_0 straight"
-                crossed[approach].append(float(row["t_cross_s"]))
-    return crossed
+from harl_aim.report.approaches import crossings, pooled
 
 
 def _line(counts: dict[str, tuple[float, float]], count: str = "{:d}") -> str:
@@ -54,7 +45,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"approach_counts: {missing[0]} holds no vehicles.csv (a run folder of "
               "`harl-aim evaluate` is needed)", file=sys.stderr)
         return 2
-    pooled: dict[str, list[float]] = defaultdict(list)
     lines = []
     for run in runs:
         try:
@@ -65,12 +55,8 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         lines.append(f"{run}: " + _line({a: (len(t), sum(t) / len(t))
                                           for a, t in sorted(crossed.items())}))
-        for a, t in crossed.items():
-            pooled[a] += t
     if args.pool:
-        lines.append(f"{len(runs)} runs, per run: " + _line(
-            {a: (len(t) / len(runs), sum(t) / len(t)) for a, t in sorted(pooled.items())},
-            "{:.1f}"))
+        lines.append(f"{len(runs)} runs, per run: " + _line(pooled(runs), "{:.1f}"))
     print("\n".join(lines))
     return 0
 

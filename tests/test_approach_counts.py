@@ -51,3 +51,26 @@ def test_pool_adds_a_line_per_run_over_all_runs(tmp_path):
     lines = out.stdout.strip().splitlines()
     assert lines[1] == f"{tmp_path / 'b'}: 1 vehicles; S2C 1 (30.0 s)"
     assert lines[2] == "2 runs, per run: 2.0 vehicles; N2C 0.5 (6.0 s), S2C 1.5 (20.0 s)"
+
+
+def test_the_table_has_a_row_per_method_and_a_column_per_approach_any_passed(tmp_path):
+    """A method that passed none of an approach gets 0 there; `all` is over every approach.
+    An edge id with underscores is kept whole."""
+    from harl_aim.report.approaches import approach, write_approach_tables
+
+    assert approach("my_edge_1->C2N_0 left") == "my_edge"
+    runs = []
+    for method, rows in (("a", ["v0,1,S2C_0->C2N_0 straight,hv,10.0,1\n",
+                                "v1,13,W2C_0->C2E_0 straight,hv,50.0,1\n"]),
+                         ("b", ["v0,1,S2C_0->C2N_0 straight,hv,4.0,1\n",
+                                "v1,1,S2C_0->C2N_0 straight,hv,8.0,1\n"])):
+        (tmp_path / method).mkdir()
+        (tmp_path / method / "vehicles.csv").write_text(HEADER + "".join(rows))
+        runs.append((method, 900.0, 1, tmp_path / method))
+    [path] = write_approach_tables(tmp_path, runs, 1, 0.2)
+    assert path.name == "approaches_flow900.md"
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("Who gets through: Flow 900 veh/lane/h, HV share 0.2")
+    assert lines[2:] == ["| method | S2C | W2C | all |", "|---|---|---|---|",
+                         "| a | 1 (10.0) | 1 (50.0) | 2 (30.0) |",
+                         "| b | 2 (6.0) | 0 | 2 (6.0) |"]

@@ -36,6 +36,8 @@ def test_reproduce_with_training_writes_every_table_and_figure(tmp_path):
                      "time-space-reservation-hv0.8-flow450.png", "training.png"]
     page = (out / "results.md").read_text()
     assert all(f"plots/{name}" in page for name in plots)
+    who = (out / "hv0.8" / "tables" / "approaches_flow450.md").read_text()
+    assert who.startswith("Who gets through: Flow 450 veh/lane/h, HV share 0.8") and who in page
     # trained here, harl-shield's own policy behind its shield, and their runs name that policy
     for method in ("harl", "harl-shield", "sac"):
         assert (out / "train" / f"{method}-hv0.8" / "policy.pt").is_file()

@@ -20,6 +20,7 @@ from harl_aim.experiments import runner
 from harl_aim.experiments.grid import GridConfig, Log, complete_runs, run_grid
 from harl_aim.io import atomic_write_text
 from harl_aim.metrics.trace import Trace, read_trace
+from harl_aim.report.approaches import write_approach_tables
 from harl_aim.report.compare_tables import collect, over_seeds, write_tables
 from harl_aim.report.paper import paper_metrics, write_paper_tables
 from harl_aim.report.plots import (
@@ -109,13 +110,16 @@ def reproduce(grid: GridConfig, out: Path, log: Log,
                  "stand beside these.", ""]
     tables, plots = [], []
     for h, share_out in zip(shares, grid.outs(out)):
-        results = collect(complete_runs(specs[h]))
+        runs = complete_runs(specs[h])
+        results = collect(runs)
         ours = write_tables(share_out / "tables", results, grid.seeds, grid.demand)
         page.append(f"## HV share {h:g}\n")
         for path in ours if own else write_paper_tables(share_out / "tables", results,
                                                         grid.seeds, h):
             tables.append(path)
             page.append(path.read_text())
+        page += [path.read_text() for path in write_approach_tables(
+            share_out / "tables", runs, grid.seeds, h, grid.demand)]
         marks = "" if own else "; black marks: the paper's Tables 4-6"
         bars = plot_bars(results, out / "plots" / f"bars-hv{h:g}.png",
                          f"{where}, HV share {h:g}, {over_seeds(grid.seeds)}{marks}",

@@ -1,0 +1,79 @@
+"""Who gets through: per approach (the edge a movement comes from), the measured vehicles of a
+run that completed the 30 m window and their t_cross, read from the run's vehicles.csv.
+
+The tables' means are over the vehicles that crossed, so they say nothing of an approach that
+crossed nothing, and a method that passes more vehicles of a slow approach (a minor road that
+waited for a gap) has the higher mean even where each approach crossed faster under it. These
+tables say which it is."""
+
+from __future__ import annotations
+
+import csv
+from collections import defaultdict
+from pathlib import Path
+
+from harl_aim.io import atomic_write_text
+from harl_aim.report.compare_tables import arrivals
+
+
+def approach(movement_name: str) -> str:
+    """The entrance edge of a movement named as vehicles.csv names it: `W2C_1->C2N_1 left`
+    is `W2C` (a lane is its edge's id, an underscore and its index)."""
+    return movement_name.split("->")[0].rsplit("_", 1)[0]
+
+
+def crossings(run: Path) -> dict[str, list[float]]:
+    """Per approach: the t_cross [s] of each measured vehicle of the run that crossed the
+    window. Raises KeyError, ValueError or csv.Error on a file that is not a vehicles.csv."""
+    crossed: dict[str, list[float]] = defaultdict(list)
+    with open(run / "vehicles.csv", newline="") as f:
+        for row in csv.DictReader(f):
+            if row["measured"] == "1" and row["t_cross_s"]:
+                crossed[approach(row["movement_name"])].append(float(row["t_cross_s"]))
+    return crossed
+
+
+def pooled(runs: list[Path]) -> dict[str, tuple[float, float]]:
+    """Per approach, over the runs: the vehicles that crossed per run, and the mean t_cross
+    [s] of all of them."""
+    every: dict[str, list[float]] = defaultdict(list)
+    for run in runs:
+        for a, t in crossings(run).items():
+            every[a] += t
+    return {a: (len(t) / len(runs), sum(t) / len(t)) for a, t in sorted(every.items())}
+
+
+def markdown(title: str, by_method: dict[str, list[Path]]) -> str:
+    """One row per method, one column per approach that any method passed, and one for all
+    of them: the vehicles per run and, in brackets, their mean t_cross [s]."""
+    counts = {m: pooled(runs) for m, runs in by_method.items()}
+    columns = sorted({a for c in counts.values() for a in c})
+    lines = [title, "", "| method | " + " | ".join(columns) + " | all |",
+             "|---|" + "---|" * (len(columns) + 1)]
+    for m, c in counts.items():
+        n_all = sum(n for n, _ in c.values())
+        t_all = sum(n * t for n, t in c.values()) / n_all if n_all else float("nan")
+        row = [f"{c[a][0]:.0f} ({c[a][1]:.1f})" if a in c else "0" for a in columns]
+        lines.append(f"| {m} | " + " | ".join(row) + f" | {n_all:.0f} ({t_all:.1f}) |")
+    return "\n".join(lines) + "\n"
+
+
+def write_approach_tables(folder: Path, runs: list[tuple[str, float, int, Path]],
+                          n_seeds: int, hv_share: float | None = None,
+                          demand: Path | None = None) -> list[Path]:
+    """approaches_flow<F>.md (approaches_demand.md for the runs of a demand file) in `folder`
+    for each flow of `runs` ((method, flow, seed, folder), as `complete_runs` gives them);
+    their paths."""
+    by_flow: dict[float, dict[str, list[Path]]] = {}
+    for method, flow, _seed, run in runs:
+        by_flow.setdefault(flow, {}).setdefault(method, []).append(run)
+    share = "" if hv_share is None else f", HV share {hv_share:g}"
+    paths = []
+    for flow, by_method in sorted(by_flow.items()):
+        title = (f"Who gets through: {arrivals(flow, demand)}{share}, per approach the "
+                 f"vehicles per run that crossed the window and, in brackets, their mean "
+                 f"t_cross [s], over {n_seeds} seed{'s' if n_seeds > 1 else ''}")
+        path = folder / ("approaches_demand.md" if demand else f"approaches_flow{flow:g}.md")
+        atomic_write_text(path, markdown(title, by_method))
+        paths.append(path)
+    return paths
