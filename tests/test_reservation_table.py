@@ -499,7 +499,7 @@ def test_an_hv_that_can_still_stop_holds_nothing_against_a_vehicle_it_yields_to(
                                                                 is_hv=is_hv)
 
     assert list(table(0).rank) == [2, 0, 1] and list(table(0).clash) == [True, False, True]
-    assert list(table(1).clash) == [False, False, True]
+    assert list(table(1).clash) == list(table(1, follow_own=1).clash) == [False, False, True]
     assert list(table(1, commit_decel=0.1).clash) == [True, False, True]
     no_yield = right_of_way_net([[False, False, False], [False, False, False],
                                  [False, True, False]])
@@ -568,3 +568,19 @@ def test_front_hvs_count_only_an_hv_at_the_front_of_its_lane_and_of_another_move
     behind = table([1.0, 7.0], [0.0, 4.0], [1, 1], [True, False], one_point(2),
                    [[False, False], [True, False]], order_by="time")
     assert list(behind.rank) == [1, 0] and list(behind.clash) == [True, False]
+
+
+def test_with_follow_own_a_vehicle_does_not_clash_with_the_one_ahead_on_its_movement():
+    """A and B, one movement, 5 m and 9 m before the line at 5 m/s, ask for the point 5 m past
+    it over 2.0-3.0 s and 2.8-3.8 s; C, of another movement, 12 m out, over 3.4-4.4 s. In the
+    paper's table B clashes with A, though it can only follow it, and C with B. With
+    `follow_own` A and B do not meet, and C still clashes with B."""
+    def table(follow_own: int):
+        return ReservationBuilder(one_point(2), ReservationConfig(follow_own=follow_own)).build(
+            np.array([0, 0, 1]), np.array([5.0, 9.0, 12.0]), np.full(3, 5.0), 5.0)
+
+    paper, follow = table(0), table(1)
+    assert list(paper.rank) == list(follow.rank) == [0, 1, 2]
+    assert list(paper.clash) == [False, True, True] and list(paper.clashed) == [True, True, False]
+    assert list(follow.clash) == [False, False, True]
+    assert list(follow.clashed) == [False, True, False]

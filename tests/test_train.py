@@ -477,17 +477,19 @@ def test_without_evaluations_an_epoch_is_ranked_over_a_whole_round_of_flows_and_
 
 
 def test_the_give_way_flags_reach_the_decisions_and_their_policy_file(tmp_path):
-    """`train --hvs-give-way 1 --front-hvs 1` (with `--hv-right-of-way 1`) sets the decisions'
-    table, and the settings a policy file keeps read back the same; `--front-hvs 1` without HVs'
+    """`train --hvs-give-way 1 --front-hvs 1 --follow-own 1` (with `--hv-right-of-way 1`) sets
+    the decisions' table, and the settings a policy file keeps read back the same; `--front-hvs 1` without HVs'
     right of way is refused by name."""
     from harl_aim.config import FieldError
     from harl_aim.rl.collect import Collector
     from harl_aim.rl.process import DecisionConfig
 
-    cfg = TrainConfig(hv_right_of_way=1, hvs_give_way=1, front_hvs=1, episode_length=20.0)
+    cfg = TrainConfig(hv_right_of_way=1, hvs_give_way=1, front_hvs=1, follow_own=1,
+                      episode_length=20.0)
     decision = Collector(cfg, ScenarioConfig(flow=900.0, hv_share=0.2), None,
                          folder=tmp_path).decision
-    assert (decision.reservation.hvs_give_way, decision.reservation.front_hvs) == (1, 1)
+    table = decision.reservation
+    assert (table.hvs_give_way, table.front_hvs, table.follow_own) == (1, 1, 1)
     assert DecisionConfig.from_dict(dataclasses.asdict(decision)) == decision
     assert TrainConfig(hvs_give_way=1).hvs_give_way == 1
     with pytest.raises(FieldError, match=r"^--front-hvs needs --hv-right-of-way 1"):

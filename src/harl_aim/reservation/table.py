@@ -76,6 +76,13 @@ its line, or past it), whichever movement has the right of way, so that a yieldi
 gap. It gives way at once, with no patience, and so can starve the road with the right of way;
 it needs a window arrival to act on HVs that stand short of the point (under `speed` their
 d/v lies past the horizon).
+
+`follow_own` (beyond the paper; docs/design.md, "A queue follows its leader"): in the paper's
+table two vehicles of one movement clash wherever their intervals on a point overlap, so a
+CAV behind another clashes whenever its window reaches back into its leader's, and is held,
+though it can only follow it. With 1, the order and the clashes are between movements: a
+vehicle's requests meet those of the other movements' vehicles alone (standing HVs still bar
+it, `standing_hvs`).
 """
 
 from __future__ import annotations
@@ -156,6 +163,10 @@ class ReservationConfig:
                            "to an HV standing at the front of its lane, whichever movement has "
                            "the right of way (1), or only to the HVs with it (0)", "",
                            ge=0, le=1)
+    follow_own: int = param(0, "a vehicle does not clash with an earlier-assigned vehicle of its "
+                            "own movement, nor is clashed by a later one: SUMO's car following "
+                            "keeps it behind the one ahead (1), or it does, as with any other "
+                            "(0, the paper)", "", ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -420,25 +431,38 @@ def _behind_leaders(arrive: np.ndarray, vehicle: np.ndarray, flat: np.ndarray,
     return out
 
 
-def _first_not_giving(cell: np.ndarray, vehicle: np.ndarray, rank: np.ndarray,
-                      movement: np.ndarray, n_cells: int, n: int, counted: np.ndarray,
-                      gives: np.ndarray, yields: np.ndarray) -> np.ndarray:
-    """Per (cell, vehicle) request, the first rank among the `counted` requests on its cell,
-    leaving out those of `gives` (per request) whose vehicle's movement yields to the asker's
-    by the net's (M, M) right of way `yields`."""
-    giver = counted & gives
-    first = np.full(n_cells, n, dtype=np.int64)
-    rest = counted & ~giver
-    np.minimum.at(first, cell[rest], rank[rest])
-    out = first[cell]
-    if giver.any():
-        # a giver's rank counts on its cell for every movement it does not yield to
-        g = np.flatnonzero(giver)
-        which, to = np.nonzero(~yields[movement[vehicle[g]]])
-        by_movement = np.full((n_cells, yields.shape[0]), n, dtype=np.int64)
-        np.minimum.at(by_movement, (cell[g[which]], to), rank[g[which]])
-        out = np.minimum(out, by_movement[cell, movement[vehicle]])
+def _first_of(cell: np.ndarray, vehicle: np.ndarray, rank: np.ndarray,
+              movement: np.ndarray, n_cells: int, n: int, counted: np.ndarray,
+              gives: np.ndarray, counts: np.ndarray, giver_counts: np.ndarray) -> np.ndarray:
+    """Per (cell, vehicle) request, the first rank among the `counted` requests on its cell
+    that count against it: of a movement that `counts[asker's movement]` holds, or for the
+    requests of `gives`, `giver_counts[asker's movement]` (both (M, M), asker by holder)."""
+    n_movements = counts.shape[0]
+    mine = movement[vehicle]
+    out = np.full(len(cell), n, dtype=np.int64)
+    for which, by in ((counted & ~gives, counts), (counted & gives, giver_counts)):
+        if not which.any():
+            continue
+        if by.all():  # every movement counts: one first rank per cell
+            first = np.full(n_cells, n, dtype=np.int64)
+            np.minimum.at(first, cell[which], rank[which])
+            out = np.minimum(out, first[cell])
+            continue
+        first = np.full((n_cells, n_movements), n, dtype=np.int64)  # per (cell, holder's)
+        np.minimum.at(first, (cell[which], mine[which]), rank[which])
+        out = np.minimum(out, np.where(by[mine], first[cell], n).min(axis=1))
     return out
+
+
+def _last_of(cell: np.ndarray, vehicle: np.ndarray, rank: np.ndarray, movement: np.ndarray,
+             n_cells: int, counted: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Per (cell, vehicle) request, the last rank among the `counted` requests on its cell of
+    a movement whose requests it counts against (`counts`, (M, M), asker by holder: a request
+    of movement b is asked against one of a where counts[b, a])."""
+    mine = movement[vehicle]
+    last = np.full((n_cells, counts.shape[0]), -1, dtype=np.int64)
+    np.maximum.at(last, (cell[counted], mine[counted]), rank[counted])
+    return np.where(counts.T[mine], last[cell], -1).max(axis=1)
 
 
 def earliest_arrival(d: np.ndarray, v: np.ndarray, accel: float,
@@ -549,18 +573,31 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     np.maximum.at(last, cell[held], cell_rank[held])
     # clash: someone assigned earlier holds one of my cells; clashed: someone assigned later
     # asks for one of them (Algorithm 1 writes every request into M, clashing or not)
-    before_me = first[cell]
-    if gives_way is not None:
-        # SUMO slows such an HV for its foe as it comes: one still more than a length before
-        # its line, short of a point it can still stop before, waits there. At the front of
-        # its lane it may take a gap SUMO sees and the table does not: it counts as it ranks
+    before_me, after_me = first[cell], last[cell]
+    if gives_way is not None or cfg.follow_own:
         counted = np.zeros(len(cell), dtype=bool)
         counted[held] = True
-        coming, yields = gives_way
-        can_stop = coming[vehicle] & (d_in > speed[vehicle] ** 2 / (2 * cfg.commit_decel))
-        before_me = _first_not_giving(cell, cell_vehicle, cell_rank, movement, n_cells, n,
-                                      counted, per_cell(can_stop), yields)
-    ahead, behind = before_me < cell_rank, last[cell] > cell_rank
+        n_movements = paths.count.shape[0]
+        gives = np.zeros(len(cell), dtype=bool)
+        # which movements' requests count against each asker's, per (asker, holder) movement
+        counts_against = np.ones((n_movements, n_movements), dtype=bool)
+        if cfg.follow_own:
+            counts_against &= ~np.eye(n_movements, dtype=bool)
+            after_me = _last_of(cell, cell_vehicle, cell_rank, movement, n_cells, counted,
+                                counts_against)
+        giver_counts = counts_against
+        if gives_way is not None:
+            # SUMO slows such an HV for its foe as it comes: one still more than a length
+            # before its line, short of a point it can still stop before, waits there. At the
+            # front of its lane it may take a gap SUMO sees and the table does not: it counts
+            # as it ranks
+            coming, yields = gives_way
+            can_stop = coming[vehicle] & (d_in > speed[vehicle] ** 2 / (2 * cfg.commit_decel))
+            gives = per_cell(can_stop)
+            giver_counts = counts_against & ~yields.T  # (asker, giver): not where it yields
+        before_me = _first_of(cell, cell_vehicle, cell_rank, movement, n_cells, n, counted,
+                              gives, counts_against, giver_counts)
+    ahead, behind = before_me < cell_rank, after_me > cell_rank
     if give_way is not None:  # one that gives way holds nothing, so none is clashed by it
         ahead, behind = ahead | cav_gives, (behind & counts_in) | hv_given
     if barred is not None:  # kept out by a standing vehicle, which they then clash

@@ -153,6 +153,10 @@ class TrainConfig:
                            "of its lane, whichever movement has the right of way (1; "
                            "docs/design.md, 'HVs give way, and get their turn'), or only to "
                            "the HVs with it (0)", "", ge=0, le=1)
+    follow_own: int = param(0, "in the expected reservation table, a vehicle does not clash "
+                            "with an earlier-assigned vehicle of its own movement, behind which "
+                            "SUMO's car following keeps it (1; docs/design.md, 'A queue follows "
+                            "its leader'), or does (0, the paper)", "", ge=0, le=1)
     follow_lanes: int = param(0, "a CAV's speed is capped so that it can still stop behind a "
                               "vehicle of another movement from its entrance lane while their "
                               "paths have not parted (1; docs/design.md, 'Following into the "
