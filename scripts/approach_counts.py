@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"approach_counts: {missing[0]} holds no vehicles.csv (a run folder of "
               "`harl-aim evaluate` is needed)", file=sys.stderr)
         return 2
-    lines = []
+    lines, per_run = [], []
     for run in runs:
         try:
             crossed = crossings(run)
@@ -55,8 +55,9 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         lines.append(f"{run}: " + _line({a: (len(t), sum(t) / len(t))
                                           for a, t in sorted(crossed.items())}))
+        per_run.append(crossed)
     if args.pool:
-        lines.append(f"{len(runs)} runs, per run: " + _line(pooled(runs), "{:.1f}"))
+        lines.append(f"{len(runs)} runs, per run: " + _line(pooled(per_run), "{:.1f}"))
     print("\n".join(lines))
     return 0
 

@@ -74,3 +74,10 @@ def test_the_table_has_a_row_per_method_and_a_column_per_approach_any_passed(tmp
     assert lines[2:] == ["| method | S2C | W2C | all |", "|---|---|---|---|",
                          "| a | 1 (10.0) | 1 (50.0) | 2 (30.0) |",
                          "| b | 2 (6.0) | 0 | 2 (6.0) |"]
+    # over two runs a count is to a tenth; a method that passed nothing, and no approach at all
+    (tmp_path / "none").mkdir()
+    (tmp_path / "none" / "vehicles.csv").write_text(HEADER)
+    [two] = write_approach_tables(tmp_path, [*runs, ("b", 900.0, 2, tmp_path / "none")], 2)
+    assert two.read_text().splitlines()[-1] == "| b | 1.0 (6.0) | 0 | 1.0 (6.0) |"
+    [empty] = write_approach_tables(tmp_path, [("c", 900.0, 1, tmp_path / "none")], 1)
+    assert empty.read_text().splitlines()[2:] == ["| method | all |", "|---|---|", "| c | 0 |"]

@@ -499,7 +499,7 @@ def test_an_hv_that_can_still_stop_holds_nothing_against_a_vehicle_it_yields_to(
                                                                 is_hv=is_hv)
 
     assert list(table(0).rank) == [2, 0, 1] and list(table(0).clash) == [True, False, True]
-    assert list(table(1).clash) == list(table(1, follow_own=1).clash) == [False, False, True]
+    assert list(table(1).clash) == [False, False, True]
     assert list(table(1, commit_decel=0.1).clash) == [True, False, True]
     no_yield = right_of_way_net([[False, False, False], [False, False, False],
                                  [False, True, False]])
@@ -584,3 +584,22 @@ def test_with_follow_own_a_vehicle_does_not_clash_with_the_one_ahead_on_its_move
     assert list(paper.clash) == [False, True, True] and list(paper.clashed) == [True, True, False]
     assert list(follow.clash) == [False, False, True]
     assert list(follow.clashed) == [False, True, False]
+
+
+def test_follow_own_holds_for_an_hv_that_gives_way_and_not_for_one_standing_on_the_point():
+    """One movement: A, a CAV 14 m out at 3 m/s, behind B, an HV 8 m out at 2 m/s that can
+    still stop (`hvs_give_way` counts B as it ranks against its own movement, which it does not
+    yield to): A clashes with B unless `follow_own`. B standing on the point instead (5 m past
+    its line) bars A under `standing_hvs`, `follow_own` or not."""
+    net = right_of_way_net([[False]])
+
+    def table(dist, speed, **kw):
+        return ReservationBuilder(one_point(1), ReservationConfig(**kw), None, net).build(
+            np.array([0, 0]), np.array(dist), np.array(speed), 5.0,
+            is_hv=np.array([False, True]))
+
+    for follow_own, clash in ((0, [True, False]), (1, [False, False])):
+        giving = table([14.0, 8.0], [3.0, 2.0], hvs_give_way=1, follow_own=follow_own)
+        assert list(giving.rank) == [1, 0] and list(giving.clash) == clash
+        standing = table([10.0, -5.0], [3.0, 0.0], standing_hvs=1, follow_own=follow_own)
+        assert list(standing.clash) == [True, False] and list(standing.clashed) == [False, True]

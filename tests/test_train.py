@@ -477,9 +477,9 @@ def test_without_evaluations_an_epoch_is_ranked_over_a_whole_round_of_flows_and_
 
 
 def test_the_give_way_flags_reach_the_decisions_and_their_policy_file(tmp_path):
-    """`train --hvs-give-way 1 --front-hvs 1 --follow-own 1` (with `--hv-right-of-way 1`) sets
-    the decisions' table, and the settings a policy file keeps read back the same; `--front-hvs 1` without HVs'
-    right of way is refused by name."""
+    """The training settings behind `--hvs-give-way 1 --front-hvs 1 --follow-own 1` (with
+    `--hv-right-of-way 1`) set the decisions' table, and the settings a policy file keeps read
+    back the same; `front_hvs` without HVs' right of way is refused by its flag's name."""
     from harl_aim.config import FieldError
     from harl_aim.rl.collect import Collector
     from harl_aim.rl.process import DecisionConfig

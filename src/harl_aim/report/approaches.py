@@ -33,28 +33,34 @@ def crossings(run: Path) -> dict[str, list[float]]:
     return crossed
 
 
-def pooled(runs: list[Path]) -> dict[str, tuple[float, float]]:
-    """Per approach, over the runs: the vehicles that crossed per run, and the mean t_cross
-    [s] of all of them."""
+def pooled(runs: list[dict[str, list[float]]]) -> dict[str, tuple[float, float]]:
+    """Per approach, over the runs' `crossings`: the vehicles that crossed per run, and the
+    mean t_cross [s] of all of them."""
     every: dict[str, list[float]] = defaultdict(list)
-    for run in runs:
-        for a, t in crossings(run).items():
+    for crossed in runs:
+        for a, t in crossed.items():
             every[a] += t
     return {a: (len(t) / len(runs), sum(t) / len(t)) for a, t in sorted(every.items())}
 
 
 def markdown(title: str, by_method: dict[str, list[Path]]) -> str:
     """One row per method, one column per approach that any method passed, and one for all
-    of them: the vehicles per run and, in brackets, their mean t_cross [s]."""
-    counts = {m: pooled(runs) for m, runs in by_method.items()}
+    of them: the vehicles per run (to a tenth when over several runs) and, in brackets, their
+    mean t_cross [s]."""
+    counts = {m: pooled([crossings(r) for r in runs]) for m, runs in by_method.items()}
     columns = sorted({a for c in counts.values() for a in c})
-    lines = [title, "", "| method | " + " | ".join(columns) + " | all |",
-             "|---|" + "---|" * (len(columns) + 1)]
+    n = ".0f" if all(len(runs) == 1 for runs in by_method.values()) else ".1f"
+
+    def cell(vehicles: float, t: float) -> str:
+        return f"{vehicles:{n}} ({t:.1f})" if vehicles else "0"
+
+    lines = [title, "", "| " + " | ".join(["method", *columns, "all"]) + " |",
+             "|" + "---|" * (len(columns) + 2)]
     for m, c in counts.items():
-        n_all = sum(n for n, _ in c.values())
-        t_all = sum(n * t for n, t in c.values()) / n_all if n_all else float("nan")
-        row = [f"{c[a][0]:.0f} ({c[a][1]:.1f})" if a in c else "0" for a in columns]
-        lines.append(f"| {m} | " + " | ".join(row) + f" | {n_all:.0f} ({t_all:.1f}) |")
+        n_all = sum(v for v, _ in c.values())
+        row = [cell(*c[a]) if a in c else "0" for a in columns]
+        row.append(cell(n_all, sum(v * t for v, t in c.values()) / n_all) if n_all else "0")
+        lines.append(f"| {m} | " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -80,9 +80,9 @@ d/v lies past the horizon).
 `follow_own` (beyond the paper; docs/design.md, "A queue follows its leader"): in the paper's
 table two vehicles of one movement clash wherever their intervals on a point overlap, so a
 CAV behind another clashes whenever its window reaches back into its leader's, and is held,
-though it can only follow it. With 1, the order and the clashes are between movements: a
-vehicle's requests meet those of the other movements' vehicles alone (standing HVs still bar
-it, `standing_hvs`).
+though it can only follow it. With 1, a vehicle's requests meet those of the other
+movements' vehicles alone, in the clashes both ways (the order is unchanged, and a standing HV
+still bars it, `standing_hvs`).
 """
 
 from __future__ import annotations
@@ -160,13 +160,14 @@ class ReservationConfig:
                               "own, whatever the order, as SUMO slows it for that vehicle (1), "
                               "or by its place in the order (0, the paper)", "", ge=0, le=1)
     front_hvs: int = param(0, "with hv_right_of_way: a CAV that can still stop also gives way "
-                           "to an HV standing at the front of its lane, whichever movement has "
-                           "the right of way (1), or only to the HVs with it (0)", "",
-                           ge=0, le=1)
+                           "to an HV of another movement standing at the front of its lane, "
+                           "whichever movement has the right of way (1), or only to the HVs "
+                           "with it (0)", "", ge=0, le=1)
     follow_own: int = param(0, "a vehicle does not clash with an earlier-assigned vehicle of its "
                             "own movement, nor is clashed by a later one: SUMO's car following "
-                            "keeps it behind the one ahead (1), or it does, as with any other "
-                            "(0, the paper)", "", ge=0, le=1)
+                            "keeps it behind the one ahead (1; an HV standing on a point still "
+                            "bars it under standing_hvs), or it does, as with any other (0, the "
+                            "paper)", "", ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 

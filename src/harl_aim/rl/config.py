@@ -149,8 +149,9 @@ class TrainConfig:
                               "their turn'), or by its place in the order (0, the paper)", "",
                               ge=0, le=1)
     front_hvs: int = param(0, "in the expected reservation table, with --hv-right-of-way 1: a "
-                           "CAV that can still stop gives way to an HV standing at the front "
-                           "of its lane, whichever movement has the right of way (1; "
+                           "CAV that can still stop gives way to an HV of another movement "
+                           "standing at the front of its lane, whichever movement has the "
+                           "right of way (1; "
                            "docs/design.md, 'HVs give way, and get their turn'), or only to "
                            "the HVs with it (0)", "", ge=0, le=1)
     follow_own: int = param(0, "in the expected reservation table, a vehicle does not clash "
