@@ -6,6 +6,7 @@ tables, from `harl_aim.report.approaches`).
     python scripts/approach_counts.py results/reproduce/hv0.8/runs/sumo-priority/flow900/seed1
     python scripts/approach_counts.py 'results/reproduce/hv0.8/runs/*/flow900/seed1'
     python scripts/approach_counts.py --pool 'results/reproduce/hv0.2/runs/harl/flow450/seed*'
+    python scripts/approach_counts.py --by lane 'results/reproduce/hv0.8/runs/*/flow900/seed1'
 
 Each argument is a run folder (one that `harl-aim evaluate` or `reproduce` wrote, with its
 `vehicles.csv`), or a quoted pattern of them. One line per run: for each approach (the edge a
@@ -13,7 +14,9 @@ movement comes from), the measured vehicles that completed the 30 m window, and 
 t_cross in seconds. With `--pool`, one line more for all the runs together: per approach, the
 mean number of vehicles per run and the mean t_cross of all of them. Set beside another
 method's, it says whether a higher mean over all vehicles is slower crossings or only more
-vehicles of a slow approach getting through.
+vehicles of a slow approach getting through. `--by lane` or `--by movement` counts per
+entrance lane or per movement instead: a lane where a left turn waits for its gap holds up the
+straight movement behind it.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ import glob
 import sys
 from pathlib import Path
 
-from harl_aim.report.approaches import crossings, pooled
+from harl_aim.report.approaches import GROUPS, crossings, pooled
 
 
 def _line(counts: dict[str, tuple[float, float]], count: str = "{:d}") -> str:
@@ -38,6 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("runs", nargs="+", help="run folders, or quoted patterns of them")
     p.add_argument("--pool", action="store_true",
                    help="a last line over all the runs: vehicles per run, mean t_cross")
+    p.add_argument("--by", choices=sorted(GROUPS), default="approach",
+                   help="count per approach (the entrance edge; default), entrance lane or "
+                        "movement")
     args = p.parse_args(argv)
     runs = sorted({Path(r) for pattern in args.runs for r in (glob.glob(pattern) or [pattern])})
     missing = [r for r in runs if not (r / "vehicles.csv").is_file()]
@@ -48,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     lines, per_run = [], []
     for run in runs:
         try:
-            crossed = crossings(run)
+            crossed = crossings(run, args.by)
         except (KeyError, ValueError, csv.Error) as e:
             print(f"approach_counts: {run / 'vehicles.csv'} is not a run's vehicles.csv "
                   f"(needs movement_name, t_cross_s and measured: {e})", file=sys.stderr)

@@ -81,3 +81,25 @@ def test_the_table_has_a_row_per_method_and_a_column_per_approach_any_passed(tmp
     assert two.read_text().splitlines()[-1] == "| b | 1.0 (6.0) | 0 | 1.0 (6.0) |"
     [empty] = write_approach_tables(tmp_path, [("c", 900.0, 1, tmp_path / "none")], 1)
     assert empty.read_text().splitlines()[2:] == ["| method | all |", "|---|---|", "| c | 0 |"]
+
+
+def test_by_lane_and_by_movement_split_an_approach_by_its_entrance_lanes_and_turns(tmp_path):
+    """S2C's two lanes apart: lane 1 carries a straight and a left turn, lane 0 a straight."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "vehicles.csv").write_text(HEADER + "".join([
+        "v0,1,S2C_0->C2N_0 straight,hv,4.0,1\n",
+        "v1,2,S2C_1->C2N_1 straight,cav,20.0,1\n",
+        "v2,3,S2C_1->C2W_1 left,cav,40.0,1\n",
+        "v3,3,S2C_1->C2W_1 left,hv,60.0,1\n",
+    ]))
+    lines = {}
+    for by in ("lane", "movement"):
+        out = subprocess.run([*SCRIPT, "--by", by, str(run)], capture_output=True, text=True,
+                             timeout=60)
+        assert out.returncode == 0, out.stderr
+        lines[by] = out.stdout.strip()
+    assert lines["lane"] == f"{run}: 4 vehicles; S2C_0 1 (4.0 s), S2C_1 3 (40.0 s)"
+    assert lines["movement"] == (f"{run}: 4 vehicles; S2C_0->C2N_0 straight 1 (4.0 s), "
+                                 "S2C_1->C2N_1 straight 1 (20.0 s), "
+                                 "S2C_1->C2W_1 left 2 (50.0 s)")

@@ -4,12 +4,15 @@ run that completed the 30 m window and their t_cross, read from the run's vehicl
 The tables' means are over the vehicles that crossed, so they say nothing of an approach that
 crossed nothing, and a method that passes more vehicles of a slow approach (a minor road that
 waited for a gap) has the higher mean even where each approach crossed faster under it. These
-tables say which it is."""
+tables say which it is. `crossings` can also group by entrance lane or by movement, for a
+lane that one turn holds up (a left turn waiting for a gap on a lane it shares with the
+straight movement)."""
 
 from __future__ import annotations
 
 import csv
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 
 from harl_aim.io import atomic_write_text
@@ -22,19 +25,32 @@ def approach(movement_name: str) -> str:
     return movement_name.split("->")[0].rsplit("_", 1)[0]
 
 
-def crossings(run: Path) -> dict[str, list[float]]:
-    """Per approach: the t_cross [s] of each measured vehicle of the run that crossed the
-    window. Raises KeyError, ValueError or csv.Error on a file that is not a vehicles.csv."""
+def entrance_lane(movement_name: str) -> str:
+    """The lane a movement named as vehicles.csv names it comes from: `W2C_1->C2N_1 left` is
+    `W2C_1`."""
+    return movement_name.split("->")[0]
+
+
+GROUPS: dict[str, Callable[[str], str]] = {
+    "approach": approach, "lane": entrance_lane, "movement": lambda name: name}
+"""What `crossings` can group by: a movement's name as vehicles.csv gives it, to its group's."""
+
+
+def crossings(run: Path, by: str = "approach") -> dict[str, list[float]]:
+    """Per approach (or per `GROUPS[by]`): the t_cross [s] of each measured vehicle of the run
+    that crossed the window. Raises KeyError, ValueError or csv.Error on a file that is not a
+    vehicles.csv."""
+    group = GROUPS[by]
     crossed: dict[str, list[float]] = defaultdict(list)
     with open(run / "vehicles.csv", newline="") as f:
         for row in csv.DictReader(f):
             if row["measured"] == "1" and row["t_cross_s"]:
-                crossed[approach(row["movement_name"])].append(float(row["t_cross_s"]))
+                crossed[group(row["movement_name"])].append(float(row["t_cross_s"]))
     return crossed
 
 
 def pooled(runs: list[dict[str, list[float]]]) -> dict[str, tuple[float, float]]:
-    """Per approach, over the runs' `crossings`: the vehicles that crossed per run, and the
+    """Per group (approach), over the runs' `crossings`: the vehicles that crossed per run, and the
     mean t_cross [s] of all of them."""
     every: dict[str, list[float]] = defaultdict(list)
     for crossed in runs:
