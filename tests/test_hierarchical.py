@@ -290,6 +290,30 @@ def test_the_line_guard_holds_a_clashing_cav_to_the_speed_it_can_stop_at_its_lin
     assert guarded and passed, "the guard held some CAVs and let others go"
 
 
+def test_waiting_credit_counts_the_time_each_vehicle_has_stood_before_its_line(tmp_path):
+    """With `waiting_credit`, the process counts a decision period for every decision at which
+    a vehicle (CAV or HV) stands before its line, and the table ranks with it: at some
+    decision the order differs from the one without the credit."""
+    from harl_aim.reservation import ReservationConfig
+
+    table = ReservationConfig(arrival="window", order_by="time", waiting_credit=1.0)
+    decisions_stood: dict[int, int] = {}
+    reordered = 0
+    with closing(_flat_out(tmp_path, DecisionConfig(reservation=table))) as decisions:
+        for core, _rows, _speeds in decisions:
+            snap = core.snap
+            standing = (snap.speed < table.stopped_speed) & (snap.dist_to_stop > 0)
+            for k in snap.index[standing].tolist():
+                decisions_stood[k] = decisions_stood.get(k, 0) + 1
+            expected = np.array([decisions_stood.get(k, 0) for k in snap.index.tolist()])
+            np.testing.assert_allclose(core._stood[snap.index], expected * core.period)
+            plain = core._tables.build(snap.movement, snap.dist_to_stop, snap.speed,
+                                       core.scenario.vehicles.length, None, snap.is_hv,
+                                       np.zeros(len(snap.index)))
+            reordered += int(not np.array_equal(plain.rank, core.table.rank))
+    assert any(n > 1 for n in decisions_stood.values()) and reordered
+
+
 @pytest.mark.parametrize("follow_lanes", [1, 0])
 def test_follow_lanes_caps_a_cav_behind_a_vehicle_of_another_movement_from_its_lane(
         tmp_path, follow_lanes):

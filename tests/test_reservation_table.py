@@ -466,6 +466,35 @@ def test_an_order_by_time_puts_a_vehicle_at_speed_before_one_standing_nearer():
         ReservationBuilder(one_point(), ReservationConfig(order_by="time"))
 
 
+def test_waiting_credit_ranks_a_vehicle_that_has_stood_long_enough_before_one_at_speed():
+    """As above: by time M (at 15 m/s) gets to the point 0.1 s before S (standing at its
+    line) can, so M is first. S has stood 0.2 s: with a credit of 1 s per second waited it is
+    first and M clashes; with 0.4 s per second (0.08 s) M stays first. M's own waiting counts
+    for nothing, as it has none; the time it takes is the order's alone."""
+    from harl_aim.scenario.config import VehicleSpec
+
+    vehicles = VehicleSpec()
+    s_at = earliest_arrival(np.array([6.0]), np.array([0.0]), vehicles.accel,
+                            vehicles.max_speed)[0]
+    movement = np.array([0, 1])
+    dist, speed = np.array([1.0, 15.0 * (s_at - 0.1) - 5.0]), np.array([0.0, 15.0])
+
+    stood = np.array([0.2, 0.0])
+
+    def table(credit: float, waited=stood):
+        cfg = ReservationConfig(arrival="window", order_by="time", waiting_credit=credit)
+        return ReservationBuilder(one_point(), cfg, vehicles).build(
+            movement, dist, speed, 5.0, waited=waited)
+
+    assert list(table(1.0).rank) == [0, 1] and list(table(1.0).clash) == [False, True]
+    assert list(table(0.4).rank) == [1, 0] and list(table(0.4).clash) == [True, False]
+    assert list(table(1.0, np.zeros(2)).rank) == [1, 0]
+    with pytest.raises(ValueError, match="how long each vehicle has waited"):
+        table(1.0, None)
+    with pytest.raises(ValueError, match="needs order_by time"):
+        ReservationBuilder(one_point(), ReservationConfig(waiting_credit=1.0), vehicles)
+
+
 def test_to_next_point_is_the_distance_to_the_first_point_not_yet_reached():
     """Points 5 m and 9 m past the line: 2 m before it the next is 7 m ahead, 6 m past it
     3 m ahead, and past both there is none."""

@@ -42,6 +42,10 @@ ranks by: `distance` is the paper's distance to the last conflict point of the p
 the earliest time the vehicle can get there (accelerating at the vehicles' acceleration up to
 their top speed), so that a vehicle driving at speed goes before one standing nearer, which
 loses less by waiting. `entered` and `committed` keep their groups and lanes under either.
+`waiting_credit` (beyond the paper; docs/design.md, "Waiting earns its turn"), with `order_by`
+time: every second a vehicle has stood before its line moves it this many seconds up the
+order, so that one standing at a minor road's line ranks, in the end, before the vehicles
+coming at speed on the road with the right of way, which would otherwise always go first.
 
 `claim` (beyond the paper; docs/design.md, "Claims for going now") picks how a CAV's interval
 ends: `speed` is the paper's (d + l)/v, which grows without bound as the CAV slows, so a CAV
@@ -168,6 +172,10 @@ class ReservationConfig:
                             "keeps it behind the one ahead (1; an HV standing on a point still "
                             "bars it under standing_hvs), or it does, as with any other (0, the "
                             "paper)", "", ge=0, le=1)
+    waiting_credit: float = param(0.0, "with order_by time: each second a vehicle has stood "
+                                  "before its line (slower than stopped_speed) ranks it as if "
+                                  "it could get to its last conflict point this many seconds "
+                                  "sooner (0: by that time alone)", "", ge=0, le=10)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -236,6 +244,8 @@ class ReservationBuilder:
                 or self.cfg.order_by == "time") and vehicles is None:
             raise ValueError("window arrivals, go-now claims and an order by time need the "
                              "vehicles' acceleration and top speed")
+        if self.cfg.waiting_credit and self.cfg.order_by != "time":
+            raise ValueError("waiting_credit needs order_by time: the credit is in seconds")
         if self.cfg.clearance > 0 and net is None:
             raise ValueError("a clearance needs the net whose paths it widens the points along")
         self.paths = _PathConflictPoints(conflicts, None if self.cfg.clearance == 0 else
@@ -273,12 +283,16 @@ class ReservationBuilder:
 
     def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
               length: float | np.ndarray, assigned_before: np.ndarray | None = None,
-              is_hv: np.ndarray | None = None) -> ReservationTable:
+              is_hv: np.ndarray | None = None,
+              waited: np.ndarray | None = None) -> ReservationTable:
         """M, Lc and the statuses for the vehicles of one snapshot; `assigned_before` (N,)
         says which vehicles were assigned at the previous step, `is_hv` (N,) which are HVs
         (needed by every setting that treats HVs apart: `window-yielding-hvs` arrivals,
-        `go-now` claims, `hv_right_of_way`, `standing_hvs`, `hvs_give_way`)."""
+        `go-now` claims, `hv_right_of_way`, `standing_hvs`, `hvs_give_way`), `waited` (N,)
+        how long each has stood before its line so far [s] (needed by `waiting_credit`)."""
         cfg, speed = self.cfg, np.asarray(speed, dtype=float)
+        if cfg.waiting_credit and waited is None:
+            raise ValueError("waiting_credit needs how long each vehicle has waited")
         needs = {f"{cfg.arrival} arrivals": cfg.arrival == "window-yielding-hvs",
                  "go-now claims": cfg.claim == "go-now", "hv_right_of_way": cfg.hv_right_of_way,
                  "standing_hvs": cfg.standing_hvs, "hvs_give_way": cfg.hvs_give_way}
@@ -307,6 +321,8 @@ class ReservationBuilder:
         key = dist_to_stop + self.paths.last[movement]  # the paper's: to the last point
         if cfg.order_by == "time":
             key = earliest_arrival(key, speed, *self._reach)
+            if cfg.waiting_credit:
+                key = key - cfg.waiting_credit * np.asarray(waited, dtype=float)
         if cfg.order == "committed":
             key = _committed_key(key, committed, self._lane[movement], dist_to_stop)
         return _build(self.paths, cfg, movement, dist_to_stop, speed, length,

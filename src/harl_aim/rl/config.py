@@ -158,6 +158,11 @@ class TrainConfig:
                             "with an earlier-assigned vehicle of its own movement, behind which "
                             "SUMO's car following keeps it (1; docs/design.md, 'A queue follows "
                             "its leader'), or does (0, the paper)", "", ge=0, le=1)
+    waiting_credit: float = param(0.0, "in the expected reservation table, with --order-by "
+                                  "time: each second a vehicle has stood before its line ranks "
+                                  "it as if it could get to its last conflict point this many "
+                                  "seconds sooner (docs/design.md, 'Waiting earns its turn'); "
+                                  "0: by that time alone", "", ge=0, le=10)
     follow_lanes: int = param(0, "a CAV's speed is capped so that it can still stop behind a "
                               "vehicle of another movement from its entrance lane while their "
                               "paths have not parted (1; docs/design.md, 'Following into the "
@@ -213,6 +218,9 @@ class TrainConfig:
         if self.front_hvs and not self.hv_right_of_way:
             raise FieldError("front_hvs", "needs --hv-right-of-way 1: it widens who the CAVs "
                              "give way to")
+        if self.waiting_credit and self.order_by != "time":
+            raise FieldError("waiting_credit", "needs --order-by time: the credit is in "
+                             "seconds of the time order")
         learned_method(self.method)  # an unknown name is one line naming the known ones
         reward_scheme(self.rewards)
         for name, (low, high) in (("mix_flows", (0.0, 3600.0)), ("mix_hv_shares", (0.0, 1.0))):

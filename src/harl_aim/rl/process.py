@@ -190,6 +190,9 @@ class DecisionProcess(ABC):
         """Per vehicle index: its zone at the current decision."""
         self._waited = np.zeros(len(self.scenario.demand))
         """Per vehicle index: seconds the CAV has waited in the zones so far (the rewards)."""
+        self._stood = np.zeros(len(self.scenario.demand))
+        """Per vehicle index: seconds it has stood before its line so far, a decision period
+        for each decision it stood at (the table's `waiting_credit`)."""
         self._reset_books()
         self._observe(snap)
         self._new_decision()
@@ -215,9 +218,15 @@ class DecisionProcess(ABC):
 
     def _observe(self, snap: Snapshot) -> None:
         """Reservation table, zones, the CAVs that are agents and their observations."""
+        waited = None
+        if self.config.reservation.waiting_credit:
+            standing = (snap.speed < self.config.reservation.stopped_speed) & \
+                (snap.dist_to_stop > 0)
+            self._stood[snap.index[standing]] += self.period
+            waited = self._stood[snap.index]
         table = self._tables.build(snap.movement, snap.dist_to_stop, snap.speed,
                                    self.scenario.vehicles.length, self._assigned[snap.index],
-                                   snap.is_hv)
+                                   snap.is_hv, waited)
         self._assigned[snap.index] = table.status != UNASSIGNED
         self.snap, self.table = snap, table
         self.zone = zone_of(snap.dist_to_stop, self.scenario.net.path_lengths[snap.movement],
