@@ -9,16 +9,21 @@ SCRIPT = [sys.executable, str(ROOT / "scripts" / "approach_counts.py")]
 HEADER = "vehicle,movement,movement_name,type,t_cross_s,measured\n"
 
 
+def _run(folder: Path, rows: list[str]) -> Path:
+    """A run folder whose vehicles.csv holds `rows` under HEADER."""
+    folder.mkdir()
+    (folder / "vehicles.csv").write_text(HEADER + "".join(rows))
+    return folder
+
+
 def test_counts_only_measured_vehicles_that_crossed_per_approach(tmp_path):
-    run = tmp_path / "run"
-    run.mkdir()
-    (run / "vehicles.csv").write_text(HEADER + "".join([
+    run = _run(tmp_path / "run", [
         "v0,1,S2C_0->C2N_0 straight,hv,10.0,1\n",
         "v1,3,S2C_1->C2W_1 left,cav,20.0,1\n",
         "v2,9,N2C_0->C2S_0 straight,cav,6.0,1\n",
         "v3,9,N2C_0->C2S_0 straight,cav,,1\n",      # never left the window
         "v4,13,W2C_0->C2E_0 straight,hv,50.0,0\n",  # in the warm-up
-    ]))
+    ])
     out = subprocess.run([*SCRIPT, str(run)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == f"{run}: 3 vehicles; N2C 1 (6.0 s), S2C 2 (15.0 s)"
@@ -85,14 +90,12 @@ def test_the_table_has_a_row_per_method_and_a_column_per_approach_any_passed(tmp
 
 def test_by_lane_and_by_movement_split_an_approach_by_its_entrance_lanes_and_turns(tmp_path):
     """S2C's two lanes apart: lane 1 carries a straight and a left turn, lane 0 a straight."""
-    run = tmp_path / "run"
-    run.mkdir()
-    (run / "vehicles.csv").write_text(HEADER + "".join([
+    run = _run(tmp_path / "run", [
         "v0,1,S2C_0->C2N_0 straight,hv,4.0,1\n",
         "v1,2,S2C_1->C2N_1 straight,cav,20.0,1\n",
         "v2,3,S2C_1->C2W_1 left,cav,40.0,1\n",
         "v3,3,S2C_1->C2W_1 left,hv,60.0,1\n",
-    ]))
+    ])
     lines = {}
     for by in ("lane", "movement"):
         out = subprocess.run([*SCRIPT, "--by", by, str(run)], capture_output=True, text=True,
