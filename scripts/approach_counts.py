@@ -69,4 +69,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:  # it only reads: one line, nothing to undo
+        print("approach_counts: interrupted", file=sys.stderr)
+        sys.exit(130)

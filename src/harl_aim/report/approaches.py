@@ -50,8 +50,8 @@ def crossings(run: Path, by: str = "approach") -> dict[str, list[float]]:
 
 
 def pooled(runs: list[dict[str, list[float]]]) -> dict[str, tuple[float, float]]:
-    """Per group (approach), over the runs' `crossings`: the vehicles that crossed per run, and the
-    mean t_cross [s] of all of them."""
+    """Per group (approach), over the runs' `crossings`: the vehicles that crossed per run,
+    and the mean t_cross [s] of all of them."""
     every: dict[str, list[float]] = defaultdict(list)
     for crossed in runs:
         for a, t in crossed.items():
