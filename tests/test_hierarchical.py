@@ -248,20 +248,23 @@ def test_table_3s_decision_period_decides_every_0_2_s_within_its_speed_changes(t
         HierarchicalProcess(sc, DecisionConfig(decision_period=0.25))
 
 
-def _flat_out(tmp_path, config: DecisionConfig):
-    """60 s of 900 veh/lane/h at HV share 0.3 (seed 4) with every agent asking for its
-    strongest acceleration: at each decision, the process, the snapshot rows of the acting
-    CAVs (the area's, then the junction's) and their commanded speeds, before the step. Use
-    it under `contextlib.closing`, so that a failed assertion closes SUMO at once."""
-    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=0.3), tmp_path, end_time=90.0,
-                        seed=4)
-    core = HierarchicalProcess(sc, config, end_time=80.0)
+def _flat_out(tmp_path, config: DecisionConfig, hv_share: float = 0.3, seconds: float = 60.0,
+              rule: str | None = None):
+    """`seconds` (60) of 900 veh/lane/h at `hv_share` (0.3; seed 4) with every agent asking
+    for its strongest acceleration, or acting by the table's `rule`: at each decision, the
+    process, the snapshot rows of the acting CAVs (the area's, then the junction's) and their
+    commanded speeds, before the step. Use it under `contextlib.closing`, so that a failed
+    assertion closes SUMO at once."""
+    sc = build_scenario(ScenarioConfig(flow=900.0, hv_share=hv_share), tmp_path,
+                        end_time=seconds + 30.0, seed=4)
+    core = HierarchicalProcess(sc, config, end_time=seconds + 20.0)
     rollout = Rollout(core, start=20.0)
     rollout.reset()
     try:
         while not rollout.done:
             for _ in range(2):  # the upper level, then the lower one
                 command = core.take({a: np.full(len(b.vehicles), AGENTS[a].high)
+                                     if rule is None else core.table_rule(b, rule)
                                      for a, b in core.batches().items()})
             vehicles, speeds = command
             rows = np.concatenate([core.rows[core.zone[core.rows] == zone]
@@ -312,6 +315,37 @@ def test_waiting_credit_counts_the_time_each_vehicle_has_stood_before_its_line(t
                                        np.zeros(len(snap.index)))
             reordered += int(not np.array_equal(plain.rank, core.table.rank))
     assert any(n > 1 for n in decisions_stood.values()) and reordered
+
+
+def test_with_wait_inside_a_clashing_cav_is_held_short_of_its_wait_line_past_its_line(
+        tmp_path):
+    """With the table's `wait_inside` and `line_guard`, every agent acting by the `roll`
+    rule: a CAV must be able to stop at its wait line (the main road's left turns',
+    past their stop line) or short of the first point it clashes at, and one that clashes
+    before its wait line is commanded no faster than the `roll` rule's speed for that place;
+    some are held so past their stop line, inside the junction."""
+    from harl_aim.reservation import ReservationConfig
+
+    # the table of the shipped `harl` policy, with wait_inside
+    table = ReservationConfig(arrival="window-yielding-hvs", clearance=2.3, order="committed",
+                              order_by="time", claim="go-now", hv_right_of_way=1,
+                              turn_speeds=1, queues=1, standing_hvs=1, hvs_give_way=1,
+                              follow_own=1, wait_inside=1)
+    config = DecisionConfig(reservation=table, hold_rule=0, decision_period=0.2,
+                            follow_lanes=1, line_guard=1)
+    inside = 0
+    with closing(_flat_out(tmp_path, config, seconds=150.0, rule="roll")) as decisions:
+        for core, rows, speeds in decisions:
+            d = core.snap.dist_to_stop[rows]
+            to_wait = d + core._tables.wait_line[core.snap.movement[rows]]
+            stop_at, roll = core._stopping(rows)
+            waits = to_wait > 0
+            assert np.all(stop_at[waits] <= to_wait[waits] + 1e-9)
+            assert np.all(stop_at[waits] <= core.table.clash_at[rows][waits] + 1e-9)
+            held = core.table.clash[rows] & waits
+            assert np.all(speeds[held] <= roll[held] + 1e-9)
+            inside += int(np.sum(held & (d <= 0)))
+    assert core._tables.wait_line.any() and inside, "some CAVs were held inside the junction"
 
 
 @pytest.mark.parametrize("follow_lanes", [1, 0])

@@ -632,3 +632,108 @@ def test_follow_own_holds_for_an_hv_that_gives_way_and_not_for_one_standing_on_t
         assert list(giving.rank) == [1, 0] and list(giving.clash) == clash
         standing = table([10.0, -5.0], [3.0, 0.0], standing_hvs=1, follow_own=follow_own)
         assert list(standing.clash) == [True, False] and list(standing.clashed) == [False, True]
+
+
+def waiting_net(yields, lanes: tuple[str, ...], waits: list[float]) -> SimpleNamespace:
+    """A stand-in for a net with a right of way (`yields`, (M, M)), the lane each movement
+    starts from, where SUMO's drivers of each movement wait inside the junction, and turns
+    limited to 10 m/s."""
+    return SimpleNamespace(yields=np.array(yields), wait_positions=np.array(waits),
+                           movements=[SimpleNamespace(from_lane=la) for la in lanes],
+                           junction_speeds=np.full(len(lanes), 10.0))
+
+
+@pytest.mark.sumo
+def test_wait_lines_on_the_default_junction_are_the_left_turns_internal_junctions(
+        default_scenario):
+    """Only the main road's left turns have an internal junction on the default net (SUMO's
+    left-turners wait at the end of its first internal lane, 5.01 m in), and it lies short of
+    the stretch of the first point they share with a movement that does not yield to them
+    (the oncoming straight, 5.7 m in at a clearance of 2.3 m): they wait there, and every
+    other movement at its stop line."""
+    from harl_aim.scenario.config import VehicleSpec
+
+    net = default_scenario.net
+    builder = ReservationBuilder(default_scenario.conflicts,
+                                 ReservationConfig(wait_inside=1, clearance=2.3), VehicleSpec(),
+                                 net)
+    left = np.array([m.name.endswith("left") and m.from_lane[:3] in ("N2C", "S2C")
+                     for m in net.movements])
+    assert left.sum() == 2
+    np.testing.assert_allclose(builder.wait_line[left], net.wait_positions[left])
+    assert np.all(net.wait_positions[left] > 4.5) and not builder.wait_line[~left].any()
+    assert not ReservationBuilder(default_scenario.conflicts, ReservationConfig(clearance=2.3),
+                                  VehicleSpec(), net).wait_line.any()
+    with pytest.raises(ValueError, match="wait_inside needs the net"):
+        ReservationBuilder(default_scenario.conflicts, ReservationConfig(wait_inside=1))
+
+
+def test_wait_inside_a_cav_past_its_line_still_gives_way_and_bars_the_point_it_stands_on():
+    """Movement 0 turns left: it crosses movement 1, which yields to it, 3 m past its line
+    and movement 2, which it yields to, 8 m past; its drivers wait 5 m in. A, a CAV of 0,
+    stands 3 m past its line, its front on the first point. B, an HV of 2, comes at 10 m/s 25
+    m out; C, a CAV of 1, at 10 m/s 30 m out. Past its line A can no longer stop before it, so
+    in the paper's table it does not give way to B; with `wait_inside` it can still stop
+    before its wait line: it gives way, 5 m short of the second point, and so holds nothing;
+    C, which asks for the first point, clashes all the same, as A stands on it. Before its line, A, clashed at the previous step, holds the first point to
+    the horizon's end, as it may stand on it."""
+    from harl_aim.scenario.config import VehicleSpec
+
+    points = ConflictPoints(np.zeros((2, 2)), np.array([[0, 1], [0, 2]]),
+                            np.array([CROSSING, CROSSING]),
+                            np.array([[3.0, 8.0], [6.0, np.nan], [np.nan, 6.0]]))
+    net = waiting_net([[False, False, True], [True, False, False], [False, False, False]],
+                      ("a", "b", "c"), [5.0, 0.0, 0.0])
+    movement, dist = np.array([0, 2, 1]), np.array([-3.0, 25.0, 30.0])
+    speed, is_hv = np.array([0.0, 10.0, 10.0]), np.array([False, True, False])
+
+    def table(wait_inside: int, dist=dist, speed=speed, clashed=np.zeros(3, bool)):
+        cfg = ReservationConfig(arrival="window", order="committed", claim="go-now",
+                                hv_right_of_way=1, wait_inside=wait_inside)
+        builder = ReservationBuilder(points, cfg, VehicleSpec(), net)
+        return builder.build(movement, dist, speed, 5.0, is_hv=is_hv, clashed_before=clashed)
+
+    paper, waits = table(0), table(1)
+    assert not paper.clash[0] and np.isinf(paper.clash_at).all()
+    assert list(waits.clash) == [True, False, True] and waits.clash_at[0] == pytest.approx(5.0)
+    # giving way, A holds nothing; C is barred by where A stands, not outranked
+    assert not (waits.holder == 0).any() and waits.holder[0, 35] == 2
+    coming = (np.array([1.0, 80.0, 30.0]), np.array([2.0, 10.0, 10.0]))
+    fresh, held = table(1, *coming), table(1, *coming, clashed=np.array([True, False, False]))
+    assert not fresh.clash[0] and not (fresh.holder[0, 60:] == 0).any()
+    assert (held.holder[0, 20:] == 0).all()
+    with pytest.raises(ValueError, match="clashed at the previous step"):
+        ReservationBuilder(points, ReservationConfig(wait_inside=1), None, net).build(
+            movement, dist, speed, 5.0, is_hv=is_hv)
+
+
+def test_wait_inside_an_hv_queued_behind_a_cav_waiting_inside_is_not_at_the_front():
+    """Two oncoming left turns wait inside the junction, CAVs A (movement 0, lane a) and B
+    (movement 2, lane b), each with an HV going straight standing 1 m before its line behind
+    it (C on lane a, movement 1; D on lane b, movement 3). A yields to D's movement, B to C's.
+    Within a length of its line an HV counts as at the front of its lane and asks of the CAVs
+    from its earliest arrival, as SUMO may let it go at once; were C and D at the front, A
+    would wait for D, which waits behind B, which waits for C, which waits behind A. Behind a
+    vehicle waiting inside, an HV is not at the front, and neither CAV gives way; with B gone,
+    D is, and A gives way to it."""
+    from harl_aim.scenario.config import VehicleSpec
+
+    points = ConflictPoints(np.zeros((2, 2)), np.array([[0, 3], [2, 1]]),
+                            np.array([CROSSING, CROSSING]),
+                            np.array([[8.0, np.nan], [np.nan, 8.0], [np.nan, 8.0],
+                                      [8.0, np.nan]]))
+    yields = np.zeros((4, 4), bool)
+    yields[0, 3] = yields[2, 1] = True
+    net = waiting_net(yields, ("a", "a", "b", "b"), [5.0, 0.0, 5.0, 0.0])
+    cfg = ReservationConfig(arrival="window-yielding-hvs", order="committed", hv_right_of_way=1,
+                            wait_inside=1)
+    builder = ReservationBuilder(points, cfg, VehicleSpec(), net)
+    movement, dist = np.array([0, 1, 2, 3]), np.array([-3.0, 1.0, -3.0, 1.0])
+    is_hv = np.array([False, True, False, True])
+    both = builder.build(movement, dist, np.zeros(4), 5.0, is_hv=is_hv,
+                         clashed_before=np.zeros(4, bool))
+    assert not both.clash.any()
+    keep = np.array([0, 1, 3])
+    alone = builder.build(movement[keep], dist[keep], np.zeros(3), 5.0, is_hv=is_hv[keep],
+                          clashed_before=np.zeros(3, bool))
+    assert list(alone.clash) == [True, False, False]

@@ -87,6 +87,17 @@ CAV behind another clashes whenever its window reaches back into its leader's, a
 though it can only follow it. With 1, a vehicle's requests meet those of the other
 movements' vehicles alone, in the clashes both ways (the order is unchanged, and a standing HV
 still bars it, `standing_hvs`).
+
+`wait_inside` (beyond the paper; docs/design.md, "Waiting inside the junction"): a CAV that
+gives way waits at its line, from where its turn takes the longest to clear the foe it waits
+for. With 1, a CAV's line is moved, for every rule of "can still stop", to its movement's wait
+line: where SUMO's drivers of its movement wait inside the junction (a left turn's internal
+junction), no further than where its path first nears a movement that does not yield to it,
+if it yields to some (else its stop line). The points before that
+line are of movements that yield to it; a CAV that clashed at the previous decision holds
+them to the horizon's end, as it may stand on them, and a CAV standing with its body on a
+point's stretch bars it as a standing HV does (`standing_hvs`). `clash_at` says where a
+vehicle's first clash lies, so that it can roll no further.
 """
 
 from __future__ import annotations
@@ -176,6 +187,11 @@ class ReservationConfig:
                                   "before its line (slower than stopped_speed) ranks it as if "
                                   "it could get to its last conflict point this many seconds "
                                   "sooner (0: by that time alone)", "", ge=0, le=10)
+    wait_inside: int = param(0, "a CAV that can still stop before its movement's wait line "
+                             "(where SUMO's drivers wait inside the junction, short of the "
+                             "movements that do not yield to it) gives way and claims as one "
+                             "before its stop line, and may wait there (1), or its stop line "
+                             "is where it waits (0, the paper)", "", ge=0, le=1)
     # A field added here keeps as its default the behaviour from before it: a run's record or
     # a policy file from before the field means the default (evaluate.reusable).
 
@@ -199,6 +215,9 @@ class ReservationTable:
     """(N,) holds a slot that a later-assigned vehicle asks for."""
     status: np.ndarray
     """(N,) ASSIGNED, HOLD or UNASSIGNED."""
+    clash_at: np.ndarray
+    """(N,) [m] from the front to where the stretch of the first point ahead that it clashes
+    at begins; inf where it clashes at none ahead (with `wait_inside` only; else all inf)."""
 
     @property
     def in_conflict(self) -> np.ndarray:
@@ -222,6 +241,26 @@ class _PathConflictPoints:
                                   for e in extents or (conflicts.distance,) * 2)
         self.last = np.array([d[-1] if len(d) else 0.0 for _, d in per])
         self.n_points = conflicts.count
+        pairs = conflicts.movements[self.point]
+        mover = np.repeat(np.arange(len(per)), self.count)
+        self.foe = np.where(pairs[:, 0] == mover, pairs[:, 1], pairs[:, 0])
+        """The other movement at each entry's point."""
+
+    def wait_lines(self, yields: np.ndarray, waits: np.ndarray) -> np.ndarray:
+        """(M,) [m] past its stop line, where each movement's vehicles can wait inside the
+        junction: where SUMO's drivers wait (`waits`, the net's `wait_positions`; SUMO's own
+        drivers take a vehicle standing anywhere else inside as one they must let through
+        first), and no further than where its path first nears (the stretch of a point
+        begins) a movement that does not yield to it, `yields` the net's (M, M); 0 for a
+        movement that yields to none, which has nothing to wait for."""
+        out = np.zeros(len(self.count))
+        for m in range(len(self.count)):
+            entries = slice(self.first[m], self.first[m + 1])
+            foe = self.foe[entries]
+            if waits[m] > 0 and yields[m, foe].any():
+                out[m] = max(min(float(self.enter[entries][~yields[foe, m]].min()), waits[m]),
+                             0.0)
+        return out
 
     def of_vehicles(self, movement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One entry per (vehicle, conflict point on its path), in path order: the vehicle's
@@ -264,10 +303,16 @@ class ReservationBuilder:
             raise ValueError("hv_right_of_way and hvs_give_way need the net: its right of way")
         if self.cfg.front_hvs and not self.cfg.hv_right_of_way:
             raise ValueError("front_hvs needs hv_right_of_way")
+        if self.cfg.wait_inside and net is None:
+            raise ValueError("wait_inside needs the net: its right of way")
         self._yields = net.yields if self.cfg.hv_right_of_way or self.cfg.hvs_give_way \
             else None
+        self.wait_line = self.paths.wait_lines(net.yields, net.wait_positions) \
+            if self.cfg.wait_inside else np.zeros(len(self.paths.count))
+        """(M,) [m] past each movement's stop line, where its CAVs wait (`wait_inside`; else
+        0: at the stop line)."""
         self._lane = None  # per movement: an index of the lane it starts from
-        if self.cfg.order == "committed":
+        if self.cfg.order == "committed" or self.cfg.wait_inside:
             self._lane = np.unique([m.from_lane for m in net.movements], return_inverse=True)[1]
 
     def to_next_point(self, movement: np.ndarray, dist_to_stop: np.ndarray) -> np.ndarray:
@@ -284,18 +329,24 @@ class ReservationBuilder:
     def build(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
               length: float | np.ndarray, assigned_before: np.ndarray | None = None,
               is_hv: np.ndarray | None = None,
-              waited: np.ndarray | None = None) -> ReservationTable:
+              waited: np.ndarray | None = None,
+              clashed_before: np.ndarray | None = None) -> ReservationTable:
         """M, Lc and the statuses for the vehicles of one snapshot; `assigned_before` (N,)
         says which vehicles were assigned at the previous step, `is_hv` (N,) which are HVs
         (needed by every setting that treats HVs apart: `window-yielding-hvs` arrivals,
-        `go-now` claims, `hv_right_of_way`, `standing_hvs`, `hvs_give_way`), `waited` (N,)
-        how long each has stood before its line so far [s] (needed by `waiting_credit`)."""
+        `go-now` claims, `hv_right_of_way`, `standing_hvs`, `hvs_give_way`, `wait_inside`),
+        `waited` (N,) how long each has stood before its line so far [s] (needed by
+        `waiting_credit`), `clashed_before` (N,) which clashed at the previous step (needed
+        by `wait_inside`)."""
         cfg, speed = self.cfg, np.asarray(speed, dtype=float)
         if cfg.waiting_credit and waited is None:
             raise ValueError("waiting_credit needs how long each vehicle has waited")
+        if cfg.wait_inside and clashed_before is None:
+            raise ValueError("wait_inside needs which vehicles clashed at the previous step")
         needs = {f"{cfg.arrival} arrivals": cfg.arrival == "window-yielding-hvs",
                  "go-now claims": cfg.claim == "go-now", "hv_right_of_way": cfg.hv_right_of_way,
-                 "standing_hvs": cfg.standing_hvs, "hvs_give_way": cfg.hvs_give_way}
+                 "standing_hvs": cfg.standing_hvs, "hvs_give_way": cfg.hvs_give_way,
+                 "wait_inside": cfg.wait_inside}
         if is_hv is None and any(needs.values()):
             named = [k for k, on in needs.items() if on]
             raise ValueError(f"{', '.join(named)} need{'s' if len(named) == 1 else ''} to know "
@@ -310,13 +361,25 @@ class ReservationBuilder:
         # not go first, or it and the CAV it waits for would wait for each other
         committed = (dist_to_stop <= speed ** 2 / (2 * cfg.commit_decel)) & ~standing_hv
         at_front = dist_to_stop <= length  # at the front of its lane: within a length, or past
+        # can still stop where it waits: its stop line, or with wait_inside a CAV's wait line
+        # (the order still puts first every vehicle that cannot stop before its stop line)
+        stoppable, waits = ~committed, None
+        if cfg.wait_inside:
+            # nor is one at the front of its lane while the one ahead of it waits inside
+            at_front &= ~_behind_waiting(self._lane[movement], dist_to_stop,
+                                         -(self.wait_line[movement] + length))
+            cav = ~np.asarray(is_hv, bool)
+            to_wait = dist_to_stop + np.where(cav, self.wait_line[movement], 0.0)
+            stoppable = (to_wait > speed ** 2 / (2 * cfg.commit_decel)) | standing_hv
+            waits = (cav & stoppable & np.asarray(clashed_before, bool),
+                     self.wait_line)
         if cfg.claim == "go-now":
-            go_now = ~np.asarray(is_hv, bool) & ~committed
+            go_now = ~np.asarray(is_hv, bool) & stoppable
         give_way = None
         if cfg.hv_right_of_way:
             front = standing_hv & at_front if cfg.front_hvs else None
             give_way = _GiveWay(self._yields, np.asarray(is_hv, bool),
-                                ~np.asarray(is_hv, bool) & ~committed,
+                                ~np.asarray(is_hv, bool) & stoppable,
                                 round(cfg.hv_gap / cfg.slot_length), cfg.horizon, front)
         key = dist_to_stop + self.paths.last[movement]  # the paper's: to the last point
         if cfg.order_by == "time":
@@ -329,9 +392,11 @@ class ReservationBuilder:
                       assigned_before, key, at_front,
                       None if cfg.arrival == "speed" else self._reach,
                       yielding, go_now, self._go, give_way, self._turn_top,
-                      (standing_hv, ~committed) if cfg.standing_hvs else None,
+                      (standing_hv | (speed < cfg.stopped_speed) if cfg.wait_inside
+                       else standing_hv, stoppable) if cfg.standing_hvs or cfg.wait_inside
+                      else None,
                       (np.asarray(is_hv, bool) & ~at_front, self._yields)
-                      if cfg.hvs_give_way else None)
+                      if cfg.hvs_give_way else None, waits)
 
 
 @dataclass(frozen=True)
@@ -403,6 +468,18 @@ def _committed_key(key: np.ndarray, committed: np.ndarray, lane: np.ndarray,
         offset = lane[queue] * (4 * _ENTERED_FIRST)  # keys lie within +-2 _ENTERED_FIRST
         key[queue] = np.maximum.accumulate(key[queue] + offset) - offset
     return key
+
+
+def _behind_waiting(lane: np.ndarray, dist_to_stop: np.ndarray,
+                    waiting_until: np.ndarray) -> np.ndarray:
+    """Per vehicle, whether the next vehicle ahead of it from its entrance lane (`lane`) has
+    not yet passed `waiting_until` (its distance to the stop line while its rear is still
+    short of where it may wait)."""
+    order = np.lexsort((dist_to_stop, lane))  # lane by lane, the front first
+    out = np.zeros(len(lane), dtype=bool)
+    same = lane[order][1:] == lane[order][:-1]
+    out[order[1:]] = same & (dist_to_stop[order][:-1] > waiting_until[order][:-1])
+    return out
 
 
 _Intervals = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -506,7 +583,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            go: _GoNow | None = None, give_way: _GiveWay | None = None,
            turn_top: np.ndarray | None = None,
            standing: tuple[np.ndarray, np.ndarray] | None = None,
-           gives_way: tuple[np.ndarray, np.ndarray] | None = None) -> ReservationTable:
+           gives_way: tuple[np.ndarray, np.ndarray] | None = None,
+           waits: tuple[np.ndarray, np.ndarray] | None = None) -> ReservationTable:
     """`key` (N,): the sort key of the assignment order (`order_by`'s, and the committed
     order's groups and lanes); `at_front` (N,): the vehicles within a length of their line or
     past it; `yielding` (N,): vehicles booked at the paper's d/v whatever
@@ -518,7 +596,9 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     that still clash with them there whatever the order (the ones that can still stop);
     `gives_way`: (N,) the HVs more than a length before their line, whose requests at the
     points they can still stop before (at `commit_decel`) hold nothing against a vehicle whose
-    movement they yield to, and the net's (M, M) right of way (`hvs_give_way`)."""
+    movement they yield to, and the net's (M, M) right of way (`hvs_give_way`); `waits`: (N,)
+    the CAVs that hold the points before their movement's wait line, (M,) [m] past the stop
+    line, to the horizon's end (`wait_inside`), and with it `clash_at` is computed."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -542,6 +622,10 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
         arrive = np.where(going, earliest_arrival(d_in, v_now, go.accel, go.top), arrive)
         leave = np.where(going, earliest_arrival(d_out, v_now, go.go_accel,
                                                  go.turn_top[movement[vehicle]]), leave)
+    if waits is not None:  # it may stand on them while it waits
+        waiting, wait_line = waits
+        leave = np.where(waiting[vehicle] & (paths.enter[flat] < wait_line[movement[vehicle]]),
+                         horizon * cfg.slot_length, leave)
     if cfg.queues:
         arrive = _behind_leaders(arrive, vehicle, flat, dist_to_stop)
         leave = np.maximum(leave, arrive)
@@ -558,13 +642,14 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     barred = None
     if standing is not None:
         stands, may_stop = standing
-        occupant = np.full(n_cells, -1, dtype=np.int64)
-        # its body on the point's stretch now: front past where it begins, rear not past its end
+        # its body on the point's stretch now: front past where it begins, rear not past its
+        # end; it bars the point for the whole horizon, whatever its own claim says (a CAV's
+        # claim for going now ends early)
         on = stands[vehicle] & (d_in <= 0) & (d_out > 0)
-        cell_on = per_cell(on)
-        occupant[cell[cell_on]] = cell_vehicle[cell_on]
-        barred = (occupant[cell] >= 0) & (occupant[cell] != cell_vehicle) & \
-            may_stop[cell_vehicle]
+        occupant = np.full(paths.n_points, -1, dtype=np.int64)
+        occupant[point[on]] = vehicle[on]
+        at_point = occupant[cell // horizon]
+        barred = (at_point >= 0) & (at_point != cell_vehicle) & may_stop[cell_vehicle]
     cav_gives = hv_given = counts_in = None
     if give_way is not None:
         # an HV standing at the front of its lane (within a length of its line, or past it)
@@ -618,11 +703,17 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     if give_way is not None:  # one that gives way holds nothing, so none is clashed by it
         ahead, behind = ahead | cav_gives, (behind & counts_in) | hv_given
     if barred is not None:  # kept out by a standing vehicle, which they then clash
-        stood_on = np.zeros(n_cells, dtype=bool)
-        stood_on[cell[barred]] = True
-        ahead, behind = ahead | barred, behind | (stood_on[cell] & (occupant[cell] == cell_vehicle))
+        stood_on = np.zeros(paths.n_points, dtype=bool)
+        stood_on[cell[barred] // horizon] = True
+        ahead = ahead | barred
+        behind = behind | (stood_on[cell // horizon] & (at_point == cell_vehicle))
     clash = np.bincount(cell_vehicle, weights=ahead, minlength=n) > 0
     clashed = np.bincount(cell_vehicle, weights=behind, minlength=n) > 0
+    clash_at = np.full(n, np.inf)
+    if waits is not None:
+        to_point = per_cell(d_in)
+        at = ahead & (to_point > 0)
+        np.minimum.at(clash_at, cell_vehicle[at], to_point[at])
 
     by_rank = np.empty(n + 1, dtype=np.int64)
     by_rank[rank] = np.arange(n)
@@ -630,4 +721,4 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     holder = by_rank[first].reshape(paths.n_points, horizon)
     before = np.zeros(n, dtype=bool) if assigned_before is None else assigned_before
     status = np.where(~clash, ASSIGNED, np.where(before, HOLD, UNASSIGNED))
-    return ReservationTable(holder >= 0, holder, rank, clash, clashed, status)
+    return ReservationTable(holder >= 0, holder, rank, clash, clashed, status, clash_at)

@@ -141,7 +141,8 @@ class Collector:
                                   order_by=cfg.order_by, standing_hvs=cfg.standing_hvs,
                                   hvs_give_way=cfg.hvs_give_way, front_hvs=cfg.front_hvs,
                                   follow_own=cfg.follow_own,
-                                  waiting_credit=cfg.waiting_credit)
+                                  waiting_credit=cfg.waiting_credit,
+                                  wait_inside=cfg.wait_inside)
         view = ObservationConfig(layout=cfg.observation, ego_conflict=cfg.ego_conflict,
                                  stopping=cfg.stopping_inputs)
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,

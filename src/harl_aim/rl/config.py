@@ -163,6 +163,12 @@ class TrainConfig:
                                   "it as if it could get to its last conflict point this many "
                                   "seconds sooner (docs/design.md, 'Waiting earns its turn'); "
                                   "0: by that time alone", "", ge=0, le=10)
+    wait_inside: int = param(0, "in the expected reservation table, a CAV that gives way "
+                             "waits past its line where SUMO's drivers of its movement wait "
+                             "inside the junction (a left turn's internal junction), short of "
+                             "the movements that do not yield to it (1; docs/design.md, "
+                             "'Waiting inside the junction'), or at its stop line (0, the "
+                             "paper)", "", ge=0, le=1)
     follow_lanes: int = param(0, "a CAV's speed is capped so that it can still stop behind a "
                               "vehicle of another movement from its entrance lane while their "
                               "paths have not parted (1; docs/design.md, 'Following into the "

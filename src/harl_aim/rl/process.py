@@ -193,6 +193,8 @@ class DecisionProcess(ABC):
         self._stood = np.zeros(len(self.scenario.demand))
         """Per vehicle index: seconds it has stood before its line so far, a decision period
         for each decision it stood at (the table's `waiting_credit`)."""
+        self._clashed = np.zeros(len(self.scenario.demand), dtype=bool)
+        """Per vehicle index: clashed in the table at the previous decision (`wait_inside`)."""
         self._reset_books()
         self._observe(snap)
         self._new_decision()
@@ -226,8 +228,9 @@ class DecisionProcess(ABC):
             waited = self._stood[snap.index]
         table = self._tables.build(snap.movement, snap.dist_to_stop, snap.speed,
                                    self.scenario.vehicles.length, self._assigned[snap.index],
-                                   snap.is_hv, waited)
+                                   snap.is_hv, waited, self._clashed[snap.index])
         self._assigned[snap.index] = table.status != UNASSIGNED
+        self._clashed[snap.index] = table.clash
         self.snap, self.table = snap, table
         self.zone = zone_of(snap.dist_to_stop, self.scenario.net.path_lengths[snap.movement],
                             self.config.control_zone)
@@ -267,7 +270,7 @@ class DecisionProcess(ABC):
             speeds = np.minimum(speeds, self._following.allowed(self.snap, rows, self._ahead,
                                                                 FOLLOW_GAP_M, self.period))
         if self.config.line_guard:
-            guarded = self.table.clash[rows] & (self.snap.dist_to_stop[rows] > 0)
+            guarded = self.table.clash[rows] & (self._to_wait(rows) > 0)
             speeds = np.where(guarded, np.minimum(speeds, self._stopping(rows)[1]), speeds)
         return speeds
 
@@ -310,17 +313,28 @@ class DecisionProcess(ABC):
         # past its line it stops before the next point only if it still can (at its step's
         # strongest braking); else it goes on
         strongest = -low / self.period
-        can_stop = (d > 0) | (v ** 2 <= 2 * strongest * np.maximum(stop_at - v * self.period, 0))
+        can_stop = (self._to_wait(row) > 0) | \
+            (v ** 2 <= 2 * strongest * np.maximum(stop_at - v * self.period, 0))
         roll = np.clip(stop_speed - v - held, low, high)
         return np.where(clash & can_stop & np.isfinite(stop_at), roll, high).astype(np.float32)
 
+    def _to_wait(self, rows: np.ndarray) -> np.ndarray:
+        """[m] Per snapshot row, from the CAV's front to where it waits: its stop line, or with
+        the table's `wait_inside` its movement's wait line past it; <= 0 once past that."""
+        return self.snap.dist_to_stop[rows] + \
+            self._tables.wait_line[self.snap.movement[rows]]
+
     def _stopping(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per snapshot row, where the CAV must be able to stop, its line or once past it the
-        next conflict point it has not reached (inf past its last) [m], and the highest speed
-        from which the `roll` rule's braking stops it `ROLL_MARGIN_M` before that point, a
-        period on [m/s]: what that rule keeps a clashing CAV to, and the stopping inputs."""
+        """Per snapshot row, where the CAV must be able to stop [m]: where it waits (its line,
+        or its wait line, `_to_wait`), or short of the first point it clashes at if that is
+        nearer; once past it, the next conflict point it has not reached (inf past its last);
+        and the highest speed from which the `roll` rule's braking stops it `ROLL_MARGIN_M`
+        before that point, a period on [m/s]: what that rule keeps a clashing CAV to, and the
+        stopping inputs."""
         d, v = self.snap.dist_to_stop[rows], self.snap.speed[rows]
-        stop_at = np.where(d > 0, d, self._tables.to_next_point(self.snap.movement[rows], d))
+        to_wait = self._to_wait(rows)
+        stop_at = np.where(to_wait > 0, np.minimum(to_wait, self.table.clash_at[rows]),
+                           self._tables.to_next_point(self.snap.movement[rows], d))
         room = np.maximum(stop_at - ROLL_MARGIN_M - v * self.period, 0.0)
         strongest = -min(self.action_bounds(a)[0] for a in self.agents) / self.period
         decel = min(ROLL_DECEL, ROLL_BRAKING_SHARE * strongest)

@@ -86,6 +86,15 @@ class NetFile:
         return np.array([min(self.lanes[lane].speed for lane in m.internal_lanes)
                          for m in self.movements])
 
+    @property
+    def wait_positions(self) -> np.ndarray:
+        """(M,) [m] past the stop line, where SUMO's drivers of each movement wait inside the
+        junction for their foes: the end of the first internal lane of a path SUMO splits at an
+        internal junction (a left turn's, typically); 0 where it has none and they wait at
+        the line."""
+        return np.array([self.lanes[m.internal_lanes[0]].length
+                         if len(m.internal_lanes) > 1 else 0.0 for m in self.movements])
+
     def movement_path(self, m: Movement) -> tuple[np.ndarray, np.ndarray]:
         """Polyline of a movement's path and, per vertex, its distance from the stop line [m].
 
