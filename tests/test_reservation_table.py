@@ -737,3 +737,32 @@ def test_wait_inside_an_hv_queued_behind_a_cav_waiting_inside_is_not_at_the_fron
     alone = builder.build(movement[keep], dist[keep], np.zeros(3), 5.0, is_hv=is_hv[keep],
                           clashed_before=np.zeros(3, bool))
     assert list(alone.clash) == [True, False, False]
+
+
+def test_lane_queues_a_vehicle_reaches_its_points_behind_the_ones_ahead_on_its_lane():
+    """One lane: A, an HV going straight, stands at its line, yielding (under
+    `window-yielding-hvs` it reaches its first point 3.5 m in at d/v, past the horizon); B, a
+    CAV turning right from the same lane, stands 7 m behind it, and merges 9 m past the line
+    into the exit that C, a CAV of the road with the right of way standing at its line, takes
+    20 m past its own. B ranks before C (it can reach its last point sooner) and, by `queues`
+    alone, claims the merge from its earliest arrival: C clashes, though B cannot move until A
+    goes, which may be never. With `lane_queues` B reaches the merge no earlier than A reaches
+    its first point, past the horizon, and C is clear."""
+    from harl_aim.scenario.config import VehicleSpec
+
+    points = ConflictPoints(np.zeros((2, 2)), np.array([[0, 2], [1, 2]]),
+                            np.array([CROSSING, CROSSING]),
+                            np.array([[3.5, np.nan], [np.nan, 9.0], [16.0, 20.0]]))
+    net = SimpleNamespace(movements=[SimpleNamespace(from_lane=la) for la in ("a", "a", "b")])
+    movement, dist = np.array([0, 1, 2]), np.array([0.1, 7.1, 0.5])
+    is_hv = np.array([True, False, False])
+
+    def table(lane_queues: int):
+        cfg = ReservationConfig(arrival="window-yielding-hvs", order_by="time", queues=1,
+                                lane_queues=lane_queues)
+        return ReservationBuilder(points, cfg, VehicleSpec(), net).build(
+            movement, dist, np.zeros(3), 5.0, is_hv=is_hv)
+
+    queues, lanes = table(0), table(1)
+    assert queues.rank[1] < queues.rank[2] and list(queues.clash) == [False, False, True]
+    assert not lanes.clash.any() and not (lanes.holder == 1).any()

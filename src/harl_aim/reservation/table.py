@@ -187,6 +187,10 @@ class ReservationConfig:
                                   "before its line (slower than stopped_speed) ranks it as if "
                                   "it could get to its last conflict point this many seconds "
                                   "sooner (0: by that time alone)", "", ge=0, le=10)
+    lane_queues: int = param(0, "a vehicle is taken to reach its conflict points no earlier "
+                             "than every vehicle ahead of it on its entrance lane reaches its "
+                             "first, whatever their movements (1), or by `queues` alone (0)",
+                             "", ge=0, le=1)
     wait_inside: int = param(0, "a CAV that can still stop before its movement's wait line "
                              "(where SUMO's drivers wait inside the junction, short of the "
                              "movements that do not yield to it) gives way and claims as one "
@@ -312,7 +316,7 @@ class ReservationBuilder:
         """(M,) [m] past each movement's stop line, where its CAVs wait (`wait_inside`; else
         0: at the stop line)."""
         self._lane = None  # per movement: an index of the lane it starts from
-        if self.cfg.order == "committed" or self.cfg.wait_inside:
+        if self.cfg.order == "committed" or self.cfg.wait_inside or self.cfg.lane_queues:
             self._lane = np.unique([m.from_lane for m in net.movements], return_inverse=True)[1]
 
     def to_next_point(self, movement: np.ndarray, dist_to_stop: np.ndarray) -> np.ndarray:
@@ -396,7 +400,8 @@ class ReservationBuilder:
                        else standing_hv, stoppable) if cfg.standing_hvs or cfg.wait_inside
                       else None,
                       (np.asarray(is_hv, bool) & ~at_front, self._yields)
-                      if cfg.hvs_give_way else None, waits)
+                      if cfg.hvs_give_way else None, waits,
+                      self._lane[movement] if cfg.lane_queues else None)
 
 
 @dataclass(frozen=True)
@@ -468,6 +473,30 @@ def _committed_key(key: np.ndarray, committed: np.ndarray, lane: np.ndarray,
         offset = lane[queue] * (4 * _ENTERED_FIRST)  # keys lie within +-2 _ENTERED_FIRST
         key[queue] = np.maximum.accumulate(key[queue] + offset) - offset
     return key
+
+
+def _lane_floor(arrive: np.ndarray, vehicle: np.ndarray, lane: np.ndarray,
+                dist_to_stop: np.ndarray) -> np.ndarray:
+    """[s] Per vehicle, the latest of the arrivals at their first conflict point of the
+    vehicles ahead of it on its entrance lane (`lane`, per vehicle) that have not reached
+    theirs (-inf where none): it cannot reach its own points before they have gone.
+    `arrive`: per (vehicle, point) entry of `vehicle`, the arrivals."""
+    n = len(lane)
+    first = np.full(n, np.inf)
+    np.minimum.at(first, vehicle, arrive)
+    first = np.where(np.isfinite(first) & (first > 0), first, -np.inf)  # none, or reached
+    order = np.lexsort((dist_to_stop, lane))  # lane by lane, the front first
+    a, la = first[order], lane[order]
+    out = np.full(n, -np.inf)
+    if n > 1:
+        # the running maximum within each lane's run, of the vehicles ahead only
+        run = np.cumsum(np.r_[True, la[1:] != la[:-1]]) - 1
+        top = float(np.max(np.abs(a[np.isfinite(a)]), initial=0.0)) + 1.0
+        lifted = np.where(np.isfinite(a), a, -top) + run * (4 * top)
+        ahead = np.r_[-np.inf, np.maximum.accumulate(lifted)[:-1]] - run * (4 * top)
+        same = np.r_[False, la[1:] == la[:-1]]
+        out[order] = np.where(same & (ahead > -top), ahead, -np.inf)
+    return out
 
 
 def _behind_waiting(lane: np.ndarray, dist_to_stop: np.ndarray,
@@ -584,7 +613,8 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
            turn_top: np.ndarray | None = None,
            standing: tuple[np.ndarray, np.ndarray] | None = None,
            gives_way: tuple[np.ndarray, np.ndarray] | None = None,
-           waits: tuple[np.ndarray, np.ndarray] | None = None) -> ReservationTable:
+           waits: tuple[np.ndarray, np.ndarray] | None = None,
+           lane: np.ndarray | None = None) -> ReservationTable:
     """`key` (N,): the sort key of the assignment order (`order_by`'s, and the committed
     order's groups and lanes); `at_front` (N,): the vehicles within a length of their line or
     past it; `yielding` (N,): vehicles booked at the paper's d/v whatever
@@ -598,7 +628,9 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
     points they can still stop before (at `commit_decel`) hold nothing against a vehicle whose
     movement they yield to, and the net's (M, M) right of way (`hvs_give_way`); `waits`: (N,)
     the CAVs that hold the points before their movement's wait line, (M,) [m] past the stop
-    line, to the horizon's end (`wait_inside`), and with it `clash_at` is computed."""
+    line, to the horizon's end (`wait_inside`), and with it `clash_at` is computed; `lane`:
+    (N,) each vehicle's entrance lane, whose vehicles it reaches its points behind
+    (`lane_queues`)."""
     n, horizon = len(movement), cfg.horizon
     length = np.broadcast_to(np.asarray(length, dtype=float), (n,))
     rank = np.empty(n, dtype=np.int64)
@@ -628,6 +660,9 @@ def _build(paths: _PathConflictPoints, cfg: ReservationConfig, movement: np.ndar
                          horizon * cfg.slot_length, leave)
     if cfg.queues:
         arrive = _behind_leaders(arrive, vehicle, flat, dist_to_stop)
+    if lane is not None:
+        arrive = np.maximum(arrive, _lane_floor(arrive, vehicle, lane, dist_to_stop)[vehicle])
+    if cfg.queues or lane is not None:
         leave = np.maximum(leave, arrive)
     requests = _intervals(arrive, leave, d_out, point, vehicle, cfg)
     cell, cell_vehicle = _expand(*requests, horizon)

@@ -142,7 +142,8 @@ class Collector:
                                   hvs_give_way=cfg.hvs_give_way, front_hvs=cfg.front_hvs,
                                   follow_own=cfg.follow_own,
                                   waiting_credit=cfg.waiting_credit,
-                                  wait_inside=cfg.wait_inside)
+                                  wait_inside=cfg.wait_inside,
+                                  lane_queues=cfg.lane_queues)
         view = ObservationConfig(layout=cfg.observation, ego_conflict=cfg.ego_conflict,
                                  stopping=cfg.stopping_inputs)
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,

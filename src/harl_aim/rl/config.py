@@ -163,6 +163,11 @@ class TrainConfig:
                                   "it as if it could get to its last conflict point this many "
                                   "seconds sooner (docs/design.md, 'Waiting earns its turn'); "
                                   "0: by that time alone", "", ge=0, le=10)
+    lane_queues: int = param(0, "in the expected reservation table, a vehicle reaches its "
+                             "conflict points no earlier than every vehicle ahead of it on its "
+                             "entrance lane reaches its first, whatever their movements (1; "
+                             "docs/design.md, 'A lane's queue'), or by --queues alone (0)", "",
+                             ge=0, le=1)
     wait_inside: int = param(0, "in the expected reservation table, a CAV that gives way "
                              "waits past its line where SUMO's drivers of its movement wait "
                              "inside the junction (a left turn's internal junction), short of "
