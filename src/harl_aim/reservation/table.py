@@ -88,16 +88,23 @@ though it can only follow it. With 1, a vehicle's requests meet those of the oth
 movements' vehicles alone, in the clashes both ways (the order is unchanged, and a standing HV
 still bars it, `standing_hvs`).
 
-`wait_inside` (beyond the paper; docs/design.md, "Waiting inside the junction"): a CAV that
-gives way waits at its line, from where its turn takes the longest to clear the foe it waits
-for. With 1, a CAV's line is moved, for every rule of "can still stop", to its movement's wait
-line: where SUMO's drivers of its movement wait inside the junction (a left turn's internal
-junction), no further than where its path first nears a movement that does not yield to it,
-if it yields to some (else its stop line). The points before that
-line are of movements that yield to it; a CAV that clashed at the previous decision holds
-them to the horizon's end, as it may stand on them, and a CAV standing with its body on a
-point's stretch bars it as a standing HV does (`standing_hvs`). `clash_at` says where a
-vehicle's first clash lies, so that it can roll no further.
+`wait_inside` (beyond the paper; docs/design.md, "Waiting inside the junction"): in the paper
+a CAV that gives way waits at its line, from where its turn takes longest to clear the foe it
+waits for. With 1, a CAV's line is moved, for every rule of "can still stop" (go-now claims,
+giving way to HVs, being barred by a standing vehicle), to its movement's wait line: where
+SUMO's drivers of its movement wait inside the junction (a left turn's internal junction), no
+further than where its path first nears a movement that does not yield to it, if it yields to
+some (else its stop line). The order still ranks by the stop line. The points before the wait
+line are of movements that yield to it; a CAV that clashed at the previous decision holds them
+to the horizon's end, as it may stand on them, and a standing CAV, like a standing HV, bars for
+the whole horizon every point its body stands on. An HV behind a vehicle that has not yet
+passed its wait line is not at the front of its lane. `clash_at` says where a vehicle's first
+clash lies ahead, so that it can roll no further.
+
+`lane_queues` (beyond the paper; docs/design.md, "A lane's queue"): `queues` has a vehicle
+reach each point no earlier than the one ahead of it on its movement; with 1, it also reaches
+its points no earlier than every vehicle ahead of it on its entrance lane, of any movement,
+reaches its first.
 """
 
 from __future__ import annotations
