@@ -274,11 +274,11 @@ def test_a_learned_run_recorded_before_follow_lanes_is_reused_without_it_only(tm
     ("reservation", ("clearance", "order", "hv_right_of_way", "hv_gap", "turn_speeds",
                      "queues", "order_by", "standing_hvs", "hvs_give_way", "front_hvs",
                      "follow_own", "waiting_credit", "wait_inside",
-                     "lane_queues"),
+                     "lane_queues", "hvs_wait_inside"),
      {"clearance": 2.3, "order": "entered", "hv_right_of_way": 1, "hv_gap": 2.0,
       "turn_speeds": 1, "queues": 1, "order_by": "time", "standing_hvs": 1,
       "hvs_give_way": 1, "front_hvs": 1, "follow_own": 1, "waiting_credit": 0.5,
-      "wait_inside": 1, "lane_queues": 1}),
+      "wait_inside": 1, "lane_queues": 1, "hvs_wait_inside": 1}),
     ("observation", ("ego_conflict",), {"ego_conflict": "clash"}),
 ])
 def test_a_run_recorded_before_a_setting_is_reused_at_its_default_only(tmp_path, part, added,

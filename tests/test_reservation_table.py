@@ -766,3 +766,37 @@ def test_lane_queues_a_vehicle_reaches_its_points_behind_the_ones_ahead_on_its_l
     queues, lanes = table(0), table(1)
     assert queues.rank[1] < queues.rank[2] and list(queues.clash) == [False, False, True]
     assert not lanes.clash.any() and not (lanes.holder == 1).any()
+
+
+def test_hvs_wait_inside_an_hv_rolling_to_its_internal_junction_gives_way_there():
+    """B, an HV turning left (movement 0, whose drivers SUMO holds 5 m past the line), rolls
+    at 1 m/s 3 m past its line towards the point 8 m in that it shares with A's movement,
+    which it yields to; A, a CAV, comes at 10 m/s 20 m out. Past its line B is committed and
+    first, and under `hvs_give_way` it counts as it ranks there, so A clashes with it and is
+    held for a driver that SUMO will stop in front of it. With `hvs_wait_inside` B can still
+    stop where it is held (2 m on; 0.2 m at 2.5 m/s^2) and gives way: A is clear, and B is
+    marked clashed. At 4 m/s (3.2 m to stop) B has been let go and counts again; so it does
+    with no internal junction on its path; and the setting needs `hvs_give_way`."""
+    from harl_aim.scenario.config import VehicleSpec
+
+    points = ConflictPoints(np.zeros((1, 2)), np.array([[0, 1]]), np.array([CROSSING]),
+                            np.array([[8.0], [6.0]]))
+    yields = np.array([[False, True], [False, False]])
+    movement, dist, is_hv = np.array([0, 1]), np.array([-3.0, 20.0]), np.array([True, False])
+
+    def table(wait_inside: int, b_speed: float = 1.0, waits=(5.0, 0.0)):
+        cfg = ReservationConfig(arrival="window", order="committed", hvs_give_way=1,
+                                hvs_wait_inside=wait_inside)
+        builder = ReservationBuilder(points, cfg, VehicleSpec(),
+                                     waiting_net(yields, ("a", "b"), list(waits)))
+        return builder.build(movement, dist, np.array([b_speed, 10.0]), 5.0, is_hv=is_hv)
+
+    ranked = table(0)
+    assert list(ranked.rank) == [0, 1] and list(ranked.clash) == [False, True]
+    held = table(1)
+    assert list(held.clash) == [False, False] and list(held.clashed) == [True, False]
+    assert list(table(1, b_speed=4.0).clash) == [False, True]
+    assert list(table(1, waits=(0.0, 0.0)).clash) == [False, True]
+    with pytest.raises(ValueError, match="^hvs_wait_inside needs hvs_give_way$"):
+        ReservationBuilder(points, ReservationConfig(hvs_wait_inside=1), VehicleSpec(),
+                           waiting_net(yields, ("a", "b"), [5.0, 0.0]))

@@ -478,26 +478,29 @@ def test_without_evaluations_an_epoch_is_ranked_over_a_whole_round_of_flows_and_
 
 def test_the_give_way_flags_reach_the_decisions_and_their_policy_file(tmp_path):
     """The training settings behind `--hvs-give-way 1 --front-hvs 1 --follow-own 1
-    --waiting-credit 0.5 --wait-inside 1 --lane-queues 1` (with `--hv-right-of-way 1 --order-by time`) set
-    the decisions' table, and the settings a policy file keeps read back the same; `front_hvs` without HVs'
-    right of way, and a waiting credit without the time order, are refused by their flags'
-    names."""
+    --waiting-credit 0.5 --wait-inside 1 --lane-queues 1 --hvs-wait-inside 1` (with
+    `--hv-right-of-way 1 --order-by time`) set the decisions' table, and the settings a policy
+    file keeps read back the same; `front_hvs` without HVs' right of way, a waiting credit
+    without the time order, and `hvs_wait_inside` without `hvs_give_way` are refused by their
+    flags' names."""
     from harl_aim.config import FieldError
     from harl_aim.rl.collect import Collector
     from harl_aim.rl.process import DecisionConfig
 
     cfg = TrainConfig(hv_right_of_way=1, hvs_give_way=1, front_hvs=1, follow_own=1,
                       order_by="time", waiting_credit=0.5, wait_inside=1, lane_queues=1,
-                      episode_length=20.0)
+                      hvs_wait_inside=1, episode_length=20.0)
     decision = Collector(cfg, ScenarioConfig(flow=900.0, hv_share=0.2), None,
                          folder=tmp_path).decision
     table = decision.reservation
     assert (table.hvs_give_way, table.front_hvs, table.follow_own) == (1, 1, 1)
-    assert (table.order_by, table.waiting_credit, table.wait_inside, table.lane_queues) == \
-        ("time", 0.5, 1, 1)
+    assert (table.order_by, table.waiting_credit, table.wait_inside, table.lane_queues,
+            table.hvs_wait_inside) == ("time", 0.5, 1, 1, 1)
     assert DecisionConfig.from_dict(dataclasses.asdict(decision)) == decision
     assert TrainConfig(hvs_give_way=1).hvs_give_way == 1
     with pytest.raises(FieldError, match=r"^--front-hvs needs --hv-right-of-way 1"):
         TrainConfig(front_hvs=1)
     with pytest.raises(FieldError, match=r"^--waiting-credit needs --order-by time"):
         TrainConfig(waiting_credit=0.5)
+    with pytest.raises(FieldError, match=r"^--hvs-wait-inside needs --hvs-give-way 1"):
+        TrainConfig(hvs_wait_inside=1)

@@ -105,6 +105,14 @@ clash lies ahead, so that it can roll no further.
 reach each point no earlier than the one ahead of it on its movement; with 1, it also reaches
 its points no earlier than every vehicle ahead of it on its entrance lane, of any movement,
 reaches its first.
+
+`hvs_wait_inside` (beyond the paper; docs/design.md, "HVs wait inside the junction too"): with
+`hvs_give_way`, an HV within a length of its line or past it counts as it ranks, as SUMO may
+have given it a gap; but SUMO lets a left-turner from the road with the right of way roll past
+its line to its internal junction whatever the oncoming traffic, and holds it there. With 1,
+an HV of a movement with such a wait position that can still stop at it gives way as one
+before its line does, so that a vehicle coming on the oncoming road is not held for one
+creeping to where it will wait.
 """
 
 from __future__ import annotations
@@ -194,6 +202,13 @@ class ReservationConfig:
                                   "before its line (slower than stopped_speed) ranks it as if "
                                   "it could get to its last conflict point this many seconds "
                                   "sooner (0: by that time alone)", "", ge=0, le=10)
+    hvs_wait_inside: int = param(0, "with hvs_give_way: an HV of a movement SUMO holds inside "
+                                 "the junction (a left turn's internal junction) that can "
+                                 "still stop there (at commit_decel) holds nothing on the "
+                                 "points it can still stop before against a vehicle it yields "
+                                 "to, as SUMO holds it there for that vehicle, also within a "
+                                 "length of its line and past it (1), or as it ranks there (0)",
+                                 "", ge=0, le=1)
     lane_queues: int = param(0, "a vehicle is taken to reach its conflict points no earlier "
                              "than every vehicle ahead of it on its entrance lane reaches its "
                              "first, whatever their movements (1), or by `queues` alone (0)",
@@ -316,6 +331,11 @@ class ReservationBuilder:
             raise ValueError("front_hvs needs hv_right_of_way")
         if self.cfg.wait_inside and net is None:
             raise ValueError("wait_inside needs the net: its right of way")
+        if self.cfg.hvs_wait_inside and not self.cfg.hvs_give_way:
+            raise ValueError("hvs_wait_inside needs hvs_give_way")
+        self._hv_wait = net.wait_positions if self.cfg.hvs_wait_inside else None
+        """(M,) [m] past each movement's stop line, where SUMO holds its drivers for their
+        foes (`hvs_wait_inside`)."""
         self._yields = net.yields if self.cfg.hv_right_of_way or self.cfg.hvs_give_way \
             else None
         self.wait_line = self.paths.wait_lines(net.yields, net.wait_positions) \
@@ -406,9 +426,21 @@ class ReservationBuilder:
                       (standing_hv | (speed < cfg.stopped_speed) if cfg.wait_inside
                        else standing_hv, stoppable) if cfg.standing_hvs or cfg.wait_inside
                       else None,
-                      (np.asarray(is_hv, bool) & ~at_front, self._yields)
-                      if cfg.hvs_give_way else None, waits,
+                      (self._coming_hvs(movement, dist_to_stop, speed, is_hv, at_front),
+                       self._yields) if cfg.hvs_give_way else None, waits,
                       self._lane[movement] if cfg.lane_queues else None)
+
+    def _coming_hvs(self, movement: np.ndarray, dist_to_stop: np.ndarray, speed: np.ndarray,
+                    is_hv: np.ndarray, at_front: np.ndarray) -> np.ndarray:
+        """(N,) The HVs SUMO slows for the vehicles they yield to (`hvs_give_way`): those more
+        than a length before their line, and with `hvs_wait_inside` those of a movement held
+        inside the junction that can still stop where they are held."""
+        coming = np.asarray(is_hv, bool) & ~at_front
+        if self._hv_wait is not None:
+            wait = self._hv_wait[movement]
+            coming |= np.asarray(is_hv, bool) & (wait > 0) & \
+                (dist_to_stop + wait > speed ** 2 / (2 * self.cfg.commit_decel))
+        return coming
 
 
 @dataclass(frozen=True)

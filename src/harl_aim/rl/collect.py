@@ -143,7 +143,8 @@ class Collector:
                                   follow_own=cfg.follow_own,
                                   waiting_credit=cfg.waiting_credit,
                                   wait_inside=cfg.wait_inside,
-                                  lane_queues=cfg.lane_queues)
+                                  lane_queues=cfg.lane_queues,
+                                  hvs_wait_inside=cfg.hvs_wait_inside)
         view = ObservationConfig(layout=cfg.observation, ego_conflict=cfg.ego_conflict,
                                  stopping=cfg.stopping_inputs)
         self.decision = DecisionConfig(control_zone=cfg.control_zone, hold_rule=cfg.hold_rule,

@@ -148,6 +148,12 @@ class TrainConfig:
                               "it for that vehicle (1; docs/design.md, 'HVs give way, and get "
                               "their turn'), or by its place in the order (0, the paper)", "",
                               ge=0, le=1)
+    hvs_wait_inside: int = param(0, "in the expected reservation table, with --hvs-give-way 1: "
+                                 "an HV of a movement SUMO holds inside the junction (a left "
+                                 "turn's internal junction) that can still stop there gives "
+                                 "way there too, within a length of its line and past it (1; "
+                                 "docs/design.md, 'HVs wait inside the junction too'), or "
+                                 "counts as it ranks there (0)", "", ge=0, le=1)
     front_hvs: int = param(0, "in the expected reservation table, with --hv-right-of-way 1: a "
                            "CAV that can still stop gives way to an HV of another movement "
                            "standing at the front of its lane, whichever movement has the "
@@ -229,6 +235,9 @@ class TrainConfig:
         if self.front_hvs and not self.hv_right_of_way:
             raise FieldError("front_hvs", "needs --hv-right-of-way 1: it widens who the CAVs "
                              "give way to")
+        if self.hvs_wait_inside and not self.hvs_give_way:
+            raise FieldError("hvs_wait_inside", "needs --hvs-give-way 1: it widens which HVs "
+                             "give way")
         if self.waiting_credit and self.order_by != "time":
             raise FieldError("waiting_credit", "needs --order-by time: the credit is in "
                              "seconds of the time order")
