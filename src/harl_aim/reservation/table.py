@@ -435,12 +435,12 @@ class ReservationBuilder:
         """(N,) The HVs SUMO slows for the vehicles they yield to (`hvs_give_way`): those more
         than a length before their line, and with `hvs_wait_inside` those of a movement held
         inside the junction that can still stop where they are held."""
-        coming = np.asarray(is_hv, bool) & ~at_front
-        if self._hv_wait is not None:
-            wait = self._hv_wait[movement]
-            coming |= np.asarray(is_hv, bool) & (wait > 0) & \
-                (dist_to_stop + wait > speed ** 2 / (2 * self.cfg.commit_decel))
-        return coming
+        if self._hv_wait is None:
+            return np.asarray(is_hv, bool) & ~at_front
+        wait = self._hv_wait[movement]
+        held_inside = (wait > 0) & (dist_to_stop + wait > speed ** 2 /
+                                    (2 * self.cfg.commit_decel))
+        return np.asarray(is_hv, bool) & (~at_front | held_inside)
 
 
 @dataclass(frozen=True)
